@@ -1,0 +1,35 @@
+"""vfxmodal: image-space modal bases from video (Davis, Chen & Durand, SIGGRAPH Asia 2015).
+
+The public API::
+
+    from vfxmodal import Plate, extract_modes, read_modes, write_modes
+
+    plate = Plate("fork.mp4", fps=1000)          # the capture rate, not the container's
+    analysis = extract_modes(plate, fmin=20, count=3)
+    write_modes("modes.exr", analysis.modeset)
+"""
+
+__version__ = "0.1.0"
+
+from .errors import VfxmodalError  # noqa: E402
+from .extract import Analysis, ModeBank, compute_mode_bank, extract_modes, extract_shapes, select_peaks  # noqa: E402
+from .io.mask import read_mask  # noqa: E402
+from .io.modefile import Mode, ModeSet, read_modes, write_modes  # noqa: E402
+from .io.plate import Plate, Roi  # noqa: E402
+
+__all__ = [
+    "Analysis",
+    "Mode",
+    "ModeBank",
+    "ModeSet",
+    "Plate",
+    "Roi",
+    "VfxmodalError",
+    "compute_mode_bank",
+    "extract_modes",
+    "extract_shapes",
+    "read_mask",
+    "read_modes",
+    "select_peaks",
+    "write_modes",
+]

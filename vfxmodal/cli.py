@@ -1,0 +1,212 @@
+"""The ``vfxmodal`` command line: a thin layer over the public API.
+
+Progress and warnings go to stderr; ``--json`` output alone goes to stdout. A user mistake ends
+with one ``vfxmodal: error: ...`` line and exit status 2, and leaves no partial output behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+
+import numpy as np
+
+from . import __version__
+from .errors import ParameterError, VfxmodalError
+
+log = logging.getLogger("vfxmodal")
+
+
+def _positive(name: str, kind=float):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"{name}: expected a positive value, got {text!r}")
+        return v
+
+    return parse
+
+
+def _nonneg(name: str):
+    def parse(text: str):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"{name}: expected a value >= 0, got {text!r}")
+        return v
+
+    return parse
+
+
+def _add_plate_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("plate", help="video file (mp4/mov/avi) or image sequence (plate.####.png, plate.%%04d.exr)")
+    p.add_argument("--fps", type=_positive("--fps"), help="capture frame rate in Hz (overrides the container's)")
+    p.add_argument("--frames", help="frame range to analyse, e.g. 1001-1200 (video frames count from 1)")
+    p.add_argument("--roi", help="region of interest X,Y,W,H in plate pixels")
+    p.add_argument("--downscale", type=_positive("--downscale"), default=1.0, help="shrink factor >= 1 (default 1)")
+    p.add_argument("--mask", help="PNG the size of the plate, white where the object is (default: whole frame)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .extract import DEFAULT_SIGMA
+
+    parser = argparse.ArgumentParser(
+        prog="vfxmodal",
+        description="Image-space modal bases from video: extract an object's vibration modes from footage.",
+    )
+    parser.add_argument("--version", action="version", version=f"vfxmodal {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors on stderr")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    m = sub.add_parser(
+        "modes",
+        help="extract modes from a plate into a mode file (multi-part EXR)",
+        description="Extract an image-space modal basis from a plate.",
+    )
+    _add_plate_args(m)
+    m.add_argument("--fmin", type=_nonneg("--fmin"), help="lowest frequency to search, Hz")
+    m.add_argument("--fmax", type=_positive("--fmax"), help="highest frequency to search, Hz (default Nyquist)")
+    pick = m.add_mutually_exclusive_group()
+    pick.add_argument("--count", type=_positive("--count", int), default=5, help="modes to pick automatically (5)")
+    pick.add_argument("--freqs", help="explicit frequencies and ranges, e.g. 64,128 or 60-70,120 (Hz)")
+    m.add_argument(
+        "--method",
+        choices=("phase", "dis"),
+        default="phase",
+        help="displacement: phase (complex steerable pyramid, default) or dis (OpenCV DIS flow)",
+    )
+    m.add_argument(
+        "--sigma",
+        type=_nonneg("--sigma"),
+        default=DEFAULT_SIGMA,
+        help=f"filter σ as a fraction of the larger frame side (default {DEFAULT_SIGMA}; 0 = off)",
+    )
+    m.add_argument(
+        "--prominence", type=_nonneg("--prominence"), default=6.0, help="minimum peak prominence, dB (default 6)"
+    )
+    m.add_argument("--separation", type=_positive("--separation"), help="minimum peak separation, Hz (default 3 bins)")
+    m.add_argument("-o", "--output", default="modes.exr", help="mode file to write (default modes.exr)")
+    m.add_argument("--json", action="store_true", help="print a JSON summary of the modes on stdout")
+    m.add_argument("--report", metavar="DIR", help="write spectrum.png, spectrum.csv and modes.png into DIR")
+
+    d = sub.add_parser(
+        "demo",
+        help="write the built-in synthetic plate and extract its modes",
+        description="Render a synthetic ringing bar with known modes, then analyse it.",
+    )
+    d.add_argument("dir", nargs="?", default="vfxmodal-demo", help="output folder (default ./vfxmodal-demo)")
+    return parser
+
+
+def _setup_logging(quiet: bool) -> None:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("vfxmodal: %(message)s"))
+    log.handlers[:] = [handler]
+    log.setLevel(logging.WARNING if quiet else logging.INFO)
+    log.propagate = False
+
+
+def cmd_modes(args: argparse.Namespace) -> int:
+    from .extract import extract_modes
+    from .io.mask import read_mask
+    from .io.modefile import write_modes
+    from .io.plate import Plate
+    from .modes import parse_frequency_list
+
+    if args.freqs and (args.fmin is not None or args.fmax is not None):
+        raise ParameterError("--freqs picks its own frequencies; do not combine it with --fmin/--fmax")
+    if not args.output.lower().endswith(".exr"):
+        raise ParameterError(f"-o: a mode file is an EXR; got {args.output!r}")
+    freqs = parse_frequency_list(args.freqs) if args.freqs else None
+    plate = Plate(args.plate, fps=args.fps, frames=args.frames, roi=args.roi, downscale=args.downscale)
+    mask = read_mask(args.mask, plate) if args.mask else None
+    analysis = extract_modes(
+        plate,
+        mask,
+        method=args.method,
+        sigma=args.sigma,
+        fmin=args.fmin,
+        fmax=args.fmax,
+        count=args.count,
+        freqs=freqs,
+        min_prominence_db=args.prominence,
+        min_separation=args.separation,
+    )
+    write_modes(args.output, analysis.modeset)
+    log.info("wrote %s (%d modes, %dx%d)", args.output, len(analysis.modeset.modes), *analysis.modeset.shape[::-1])
+    if args.report:
+        from .report import write_report
+
+        for p in write_report(analysis, args.report):
+            log.info("wrote %s", p)
+    if args.json:
+        print(json.dumps(analysis.summary(), indent=2))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .extract import extract_modes
+    from .io.mask import read_mask
+    from .io.modefile import write_modes
+    from .io.plate import Plate
+    from .report import write_report
+    from .synthetic import demo_scene, write_sequence
+
+    folder = args.dir
+    scene = demo_scene()
+    log.info(
+        "rendering the demo plate: %d frames %dx%d at %g fps into %s",
+        scene.frames,
+        scene.width,
+        scene.height,
+        scene.fps,
+        folder,
+    )
+    pattern = write_sequence(os.path.join(folder, "plate"), scene)
+    plate = Plate(pattern, fps=scene.fps)
+    mask = read_mask(os.path.join(folder, "plate", "mask.png"), plate)
+    analysis = extract_modes(plate, mask, count=len(scene.frequencies))
+    out = os.path.join(folder, "modes.exr")
+    write_modes(out, analysis.modeset)
+    paths = write_report(analysis, os.path.join(folder, "report"))
+    print(f"demo plate   {pattern} ({scene.frames} frames, {scene.fps:g} fps)")
+    print(f"mode file    {out}")
+    print(f"report       {', '.join(paths)}")
+    print("known mode    recovered          error")
+    from .modes import mac
+
+    for f_true, shape in zip(scene.frequencies, scene.shapes, strict=True):
+        rec = min(analysis.modeset.modes, key=lambda m: abs(m.frequency - f_true))
+        sel = scene.mask > 0.5
+        print(
+            f"{f_true:8.3f} Hz  {rec.frequency:8.3f} Hz   {100 * (rec.frequency - f_true) / f_true:+.2f} %"
+            f"   MAC {mac(rec.shape[sel], shape[sel]):.3f}"
+        )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _setup_logging(args.quiet)
+    np.seterr(all="ignore")
+    try:
+        return {"modes": cmd_modes, "demo": cmd_demo}[args.command](args)
+    except VfxmodalError as exc:
+        print(f"vfxmodal: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("vfxmodal: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

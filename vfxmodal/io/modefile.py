@@ -1,0 +1,196 @@
+"""The mode file: a multi-part EXR holding an image-space modal basis.
+
+Contract (read by acceptance checks; keep it exactly):
+
+* one part per mode, in ascending frequency, named ``mode_0``, ``mode_1``, ...;
+* each part's header has float attributes ``frequency`` (Hz) and ``damping`` (ratio, always a
+  float) and ``framesPerSecond`` (the capture rate);
+* channels ``x.real``, ``x.imag``, ``y.real``, ``y.imag``: float32, pixels of displacement per
+  unit modal coordinate, rows top-down (EXR convention; Nuke's y axis points up, so a positive
+  ``y`` here moves a pixel *down* the image);
+* the full resolution of the plate, unless the analysis used a ROI or a downscale; those are
+  recorded as ``vfxmodal/roi`` (``X,Y,W,H`` in source pixels) and ``vfxmodal/downscale``.
+
+Extra attributes: ``vfxmodal/dampingResolved`` (1 or 0; 0 means the peak was narrower than the
+frequency resolution and ``damping`` is an upper bound), ``vfxmodal/power`` (px², mean squared
+amplitude in the mask), ``vfxmodal/version`` and the analysis settings.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from ..errors import ModeFileError
+
+CHANNELS = ("x.real", "x.imag", "y.real", "y.imag")
+
+
+@dataclass
+class Mode:
+    """One image-space mode.
+
+    Attributes
+    ----------
+    frequency : float
+        Damped natural frequency in Hz.
+    damping : float
+        Modal damping ratio ξ (dimensionless); an upper bound when ``damping_resolved`` is False.
+    shape : ndarray of complex64, shape (H, W, 2)
+        Complex displacement (x, y) in pixels per unit modal coordinate.
+    damping_resolved : bool
+        Whether the spectral peak was wide enough to measure the damping.
+    power : float
+        Mean squared displacement amplitude inside the mask at this frequency, px².
+    """
+
+    frequency: float
+    damping: float
+    shape: np.ndarray
+    damping_resolved: bool = True
+    power: float = 0.0
+
+
+@dataclass
+class ModeSet:
+    """An ordered set of modes with the plate facts needed to use them.
+
+    Attributes
+    ----------
+    modes : list of Mode
+        In ascending frequency.
+    fps : Fraction
+        Capture frame rate of the analysed plate.
+    roi : str or None
+        ``X,Y,W,H`` in source pixels when the analysis was cropped.
+    downscale : float
+        Downscale factor of the analysis (1 for full resolution).
+    attributes : dict
+        Further header attributes (provenance, analysis settings), written to every part.
+    """
+
+    modes: list[Mode]
+    fps: Fraction
+    roi: str | None = None
+    downscale: float = 1.0
+    attributes: dict = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(height, width) of the mode images."""
+        return self.modes[0].shape.shape[:2]
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        return np.array([m.frequency for m in self.modes])
+
+    def stacked(self) -> np.ndarray:
+        """All shapes as one complex64 array of shape (K, H, W, 2)."""
+        return np.stack([m.shape for m in self.modes])
+
+
+def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
+    """Write a mode file atomically (a temporary file in the same folder, then a rename).
+
+    Modes are sorted by frequency before writing. Raises ModeFileError for an empty set.
+    """
+    import OpenEXR
+
+    path = os.fspath(path)
+    if not modeset.modes:
+        raise ModeFileError(f"{path}: no modes to write")
+    modes = sorted(modeset.modes, key=lambda m: m.frequency)
+    h, w = modes[0].shape.shape[:2]
+    parts = []
+    for i, m in enumerate(modes):
+        if m.shape.shape != (h, w, 2):
+            raise ModeFileError(f"{path}: mode {i} has shape {m.shape.shape}, expected {(h, w, 2)}")
+        header = {
+            "frequency": float(m.frequency),
+            "damping": float(m.damping),
+            "framesPerSecond": Fraction(modeset.fps),
+            "compression": OpenEXR.ZIP_COMPRESSION,
+            "vfxmodal/dampingResolved": int(bool(m.damping_resolved)),
+            "vfxmodal/power": float(m.power),
+            "vfxmodal/downscale": float(modeset.downscale),
+        }
+        if modeset.roi:
+            header["vfxmodal/roi"] = str(modeset.roi)
+        for k, v in modeset.attributes.items():
+            header.setdefault(k, v)
+        shape = m.shape
+        channels = {
+            "x.real": np.ascontiguousarray(shape[:, :, 0].real, np.float32),
+            "x.imag": np.ascontiguousarray(shape[:, :, 0].imag, np.float32),
+            "y.real": np.ascontiguousarray(shape[:, :, 1].real, np.float32),
+            "y.imag": np.ascontiguousarray(shape[:, :, 1].imag, np.float32),
+        }
+        parts.append(OpenEXR.Part(header, channels, name=f"mode_{i}"))
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
+    os.close(fd)
+    try:
+        OpenEXR.File(parts).write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def read_modes(path: str | os.PathLike) -> ModeSet:
+    """Read a mode file written by :func:`write_modes` (or by anything following the contract)."""
+    import OpenEXR
+
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise ModeFileError(f"{path}: no such mode file")
+    try:
+        f = OpenEXR.File(path, separate_channels=True)
+    except Exception as exc:
+        raise ModeFileError(f"{path}: cannot read this EXR ({exc})") from exc
+    modes, fps, roi, downscale, attrs = [], None, None, 1.0, {}
+    for i, part in enumerate(f.parts):
+        where = f"{path}: part {i} ({part.name()!r})"
+        hdr = part.header
+        for key in ("frequency", "damping"):
+            if not isinstance(hdr.get(key), float):
+                raise ModeFileError(f"{where}: expected a float attribute '{key}'")
+        missing = [c for c in CHANNELS if c not in part.channels]
+        if missing:
+            raise ModeFileError(f"{where}: missing channels {', '.join(missing)}")
+        px = {c: part.channels[c].pixels.astype(np.float32) for c in CHANNELS}
+        shape = np.empty(px["x.real"].shape + (2,), np.complex64)
+        shape[:, :, 0] = px["x.real"] + 1j * px["x.imag"]
+        shape[:, :, 1] = px["y.real"] + 1j * px["y.imag"]
+        modes.append(
+            Mode(
+                frequency=hdr["frequency"],
+                damping=hdr["damping"],
+                shape=shape,
+                damping_resolved=bool(hdr.get("vfxmodal/dampingResolved", 1)),
+                power=float(hdr.get("vfxmodal/power", 0.0)),
+            )
+        )
+        if i == 0:
+            fr = hdr.get("framesPerSecond")
+            if fr is None:
+                raise ModeFileError(f"{where}: no framesPerSecond attribute")
+            fps = Fraction(int(fr[0]), int(fr[1])) if isinstance(fr, np.ndarray) else Fraction(fr)
+            roi = hdr.get("vfxmodal/roi")
+            downscale = float(hdr.get("vfxmodal/downscale", 1.0))
+            attrs = {k: v for k, v in hdr.items() if k.startswith("vfxmodal/") and k not in _PER_MODE}
+    if not modes:
+        raise ModeFileError(f"{path}: the file has no mode parts")
+    freqs = [m.frequency for m in modes]
+    if freqs != sorted(freqs):
+        raise ModeFileError(f"{path}: modes are not in ascending frequency: {freqs}")
+    return ModeSet(modes=modes, fps=fps, roi=roi, downscale=downscale, attributes=attrs)
+
+
+_PER_MODE = {"vfxmodal/dampingResolved", "vfxmodal/power", "vfxmodal/roi", "vfxmodal/downscale"}

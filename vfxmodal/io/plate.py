@@ -1,0 +1,352 @@
+"""Reading plates: video files and image sequences, streamed one frame at a time.
+
+A :class:`Plate` never holds more than one decoded frame. Frames come out as float32 luminance in
+[0, 1] (Rec. 709 weights on the display-encoded values), optionally cropped to a region of interest
+and downscaled, which is all the flow stage needs; :meth:`Plate.read_rgb` gives one colour frame
+for reports and rendering.
+
+Frame numbers follow the compositing convention: an image sequence keeps the numbers on disk
+(``plate.1001.png`` is frame 1001); a video file's first frame is frame 1, as in Nuke's Read node.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from fractions import Fraction
+
+import cv2
+import fileseq
+import numpy as np
+
+from ..errors import ParameterError, PlateError
+
+log = logging.getLogger("vfxmodal")
+
+VIDEO_EXTENSIONS = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm", ".mxf"}
+IMAGE_EXTENSIONS = {".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".dpx", ".bmp"}
+_LUMA = np.array([0.0722, 0.7152, 0.2126], np.float32)  # Rec. 709 weights in OpenCV's BGR order
+_PATTERN = re.compile(r"#+|%0?(\d*)d|@+")
+
+
+@dataclass(frozen=True)
+class Roi:
+    """A region of interest in source-plate pixels: left, top, width, height."""
+
+    x: int
+    y: int
+    w: int
+    h: int
+
+    @classmethod
+    def parse(cls, text: str | tuple[int, int, int, int] | list[int]) -> Roi:
+        """Parse ``"X,Y,W,H"`` (or a 4-sequence) into a :class:`Roi`."""
+        try:
+            parts = [int(v) for v in (text.replace(" ", "").split(",") if isinstance(text, str) else text)]
+        except (TypeError, ValueError):
+            parts = []
+        if len(parts) != 4 or parts[2] <= 0 or parts[3] <= 0 or parts[0] < 0 or parts[1] < 0:
+            raise ParameterError(f"roi: expected X,Y,W,H with W,H > 0 and X,Y >= 0, got {text!r}")
+        return cls(*parts)
+
+    def __str__(self) -> str:
+        return f"{self.x},{self.y},{self.w},{self.h}"
+
+
+def parse_frame_range(text: str | None) -> tuple[int, int] | None:
+    """Parse a contiguous frame range such as ``"1001-1100"`` into (first, last), inclusive."""
+    if text is None or str(text).strip() == "":
+        return None
+    try:
+        fs = fileseq.FrameSet(str(text).strip())
+    except Exception as exc:  # fileseq raises its own ParseException
+        raise ParameterError(f"frames: expected a range like 1001-1100, got {text!r}") from exc
+    frames = list(fs)
+    if frames != list(range(frames[0], frames[0] + len(frames))):
+        raise ParameterError(f"frames: modal analysis needs consecutive frames, got {text!r} (no steps or gaps)")
+    return frames[0], frames[-1]
+
+
+def _is_pattern(path: str) -> bool:
+    return bool(_PATTERN.search(os.path.basename(path)))
+
+
+class Plate:
+    """A video file or an image sequence, read frame by frame.
+
+    Parameters
+    ----------
+    path : str
+        A video file (mp4, mov, avi, ...), an image-sequence pattern (``plate.####.png``,
+        ``plate.%04d.exr``) or one file of a sequence (``plate.1001.png``).
+    fps : float, optional
+        The capture frame rate in Hz. Overrides the container's rate; required for image sequences.
+        High-speed footage is usually wrapped at a playback rate, so give the capture rate here.
+    frames : str or (int, int), optional
+        Inclusive range of frame numbers to read, e.g. ``"1001-1100"``.
+    roi : Roi or str, optional
+        Region of interest ``X,Y,W,H`` in source pixels, applied before downscaling.
+    downscale : float
+        Shrink factor >= 1 applied after the ROI (area averaging).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        fps: float | None = None,
+        frames: str | tuple[int, int] | None = None,
+        roi: Roi | str | None = None,
+        downscale: float = 1.0,
+    ) -> None:
+        self.path = os.fspath(path)
+        if fps is not None and not (np.isfinite(fps) and fps > 0):
+            raise ParameterError(f"fps: expected a positive frame rate in Hz, got {fps!r}")
+        if not (np.isfinite(downscale) and downscale >= 1):
+            raise ParameterError(f"downscale: expected a factor >= 1, got {downscale!r}")
+        self.downscale = float(downscale)
+        self.roi = Roi.parse(roi) if isinstance(roi, str | list | tuple) else roi
+        ext = os.path.splitext(self.path)[1].lower()
+        if _is_pattern(self.path) or ext in IMAGE_EXTENSIONS:
+            self.kind = "sequence"
+            self._open_sequence(ext)
+        elif ext in VIDEO_EXTENSIONS:
+            self.kind = "video"
+            self._open_video()
+        else:
+            raise PlateError(
+                f"{self.path}: unknown plate type {ext!r}; expected a video "
+                f"({', '.join(sorted(VIDEO_EXTENSIONS))}) or an image sequence like plate.####.png"
+            )
+        self.container_fps = self._container_fps
+        if fps is not None:
+            self.fps = float(fps)
+            self.fps_source = "user"
+        elif self._container_fps:
+            self.fps = float(self._container_fps)
+            self.fps_source = "container"
+            log.warning(
+                "%s: using the container frame rate %.6g fps; high-speed footage is often wrapped at a "
+                "playback rate, so pass --fps with the capture rate if this is not it",
+                self.path,
+                self.fps,
+            )
+        else:
+            raise PlateError(f"{self.path}: an image sequence carries no frame rate; pass --fps HZ")
+        self._apply_range(parse_frame_range(frames) if not isinstance(frames, tuple) else frames)
+        self._check_roi()
+        w, h = (self.roi.w, self.roi.h) if self.roi else (self.source_width, self.source_height)
+        self.width = max(1, round(w / self.downscale))
+        self.height = max(1, round(h / self.downscale))
+
+    # --- opening -----------------------------------------------------------------------------
+    def _open_video(self) -> None:
+        if not os.path.exists(self.path):
+            raise PlateError(f"{self.path}: no such file")
+        cap = cv2.VideoCapture(self.path)
+        try:
+            if not cap.isOpened():
+                raise PlateError(f"{self.path}: cannot open this video (not a video, or an unsupported codec)")
+            n = int(round(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
+            w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+            h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+            fps = cap.get(cv2.CAP_PROP_FPS)
+            ok, _ = cap.read()
+        finally:
+            cap.release()
+        if not ok or n <= 0 or w <= 0 or h <= 0:
+            raise PlateError(f"{self.path}: the video has no decodable frames")
+        self.source_width, self.source_height = w, h
+        self._container_fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else None
+        self._all_frames = list(range(1, n + 1))
+
+    def _open_sequence(self, ext: str) -> None:
+        path = self.path
+        if not _is_pattern(path):
+            if not os.path.exists(path):
+                raise PlateError(f"{path}: no such file")
+            # one file of a sequence: turn its trailing frame number into a pattern
+            m = re.search(r"(\d+)(\.[^.]+)$", path)
+            if m is None:
+                raise PlateError(f"{path}: a single image is not a plate; give a sequence like plate.####.png")
+            path = path[: m.start(1)] + "#" * len(m.group(1)) + m.group(2)
+        try:
+            seq = fileseq.findSequenceOnDisk(path, pad_style=fileseq.PAD_STYLE_HASH1)
+        except Exception as exc:
+            raise PlateError(f"{self.path}: no frames on disk match this pattern") from exc
+        self._seq = seq
+        self._all_frames = list(seq.frameSet() or [])
+        if not self._all_frames:
+            raise PlateError(f"{self.path}: no frames on disk match this pattern")
+        missing = sorted(set(range(self._all_frames[0], self._all_frames[-1] + 1)) - set(self._all_frames))
+        if missing:
+            raise PlateError(
+                f"{self.path}: frames missing from the sequence: {fileseq.FrameSet(missing)} "
+                "(modal analysis needs every frame)"
+            )
+        first = self._read_sequence_frame(self._all_frames[0])
+        self.source_height, self.source_width = first.shape[:2]
+        self._container_fps = None
+        if ext == ".exr" or os.path.splitext(path)[1].lower() == ".exr":
+            import OpenEXR
+
+            try:
+                hdr = OpenEXR.File(seq.frame(self._all_frames[0]), header_only=True).header()
+                fr = hdr.get("framesPerSecond")
+                if fr is not None:
+                    self._container_fps = float(Fraction(fr) if not isinstance(fr, np.ndarray) else fr[0] / fr[1])
+            except Exception:  # a header without fps is fine; the user gives --fps
+                pass
+
+    def _apply_range(self, rng: tuple[int, int] | None) -> None:
+        frames = self._all_frames
+        if rng is not None:
+            first, last = rng
+            if first > last or first < frames[0] or last > frames[-1]:
+                raise PlateError(
+                    f"{self.path}: frames {first}-{last} are outside the plate's frames {frames[0]}-{frames[-1]}"
+                )
+            frames = list(range(first, last + 1))
+        self.frame_numbers: list[int] = frames
+
+    def _check_roi(self) -> None:
+        r = self.roi
+        if r is None:
+            return
+        if r.x + r.w > self.source_width or r.y + r.h > self.source_height:
+            raise ParameterError(
+                f"roi: {r} does not fit inside the {self.source_width}x{self.source_height} plate {self.path}"
+            )
+
+    # --- reading -----------------------------------------------------------------------------
+    @property
+    def frames(self) -> int:
+        """Number of frames that will be read."""
+        return len(self.frame_numbers)
+
+    @property
+    def first_frame(self) -> int:
+        return self.frame_numbers[0]
+
+    @property
+    def fps_fraction(self) -> Fraction:
+        """The capture rate as a rational, as EXR's ``framesPerSecond`` wants it."""
+        known = {23.976: Fraction(24000, 1001), 29.97: Fraction(30000, 1001), 59.94: Fraction(60000, 1001)}
+        for k, v in known.items():
+            if abs(self.fps - k) < 5e-4:
+                return v
+        return Fraction(self.fps).limit_denominator(1001)
+
+    def _read_sequence_frame(self, number: int) -> np.ndarray:
+        fname = self._seq.frame(number)
+        if fname.lower().endswith(".exr"):
+            return _read_exr_luma_rgb(fname)
+        img = cv2.imread(fname, cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise PlateError(f"{fname}: frame {number}: cannot read this image")
+        return img
+
+    def _prepare(self, img: np.ndarray, number: int, where: str, luma: bool = True) -> np.ndarray:
+        if img.shape[0] != self.source_height or img.shape[1] != self.source_width:
+            raise PlateError(
+                f"{where}: frame {number} is {img.shape[1]}x{img.shape[0]}, but the plate is "
+                f"{self.source_width}x{self.source_height}"
+            )
+        if img.dtype == np.uint8:
+            img = img.astype(np.float32) * np.float32(1 / 255)
+        elif img.dtype == np.uint16:
+            img = img.astype(np.float32) * np.float32(1 / 65535)
+        else:
+            img = img.astype(np.float32, copy=False)
+        if img.ndim == 3 and img.shape[2] == 4:
+            img = img[:, :, :3]
+        if luma:
+            img = img @ _LUMA if img.ndim == 3 else img
+        if self.roi is not None:
+            r = self.roi
+            img = img[r.y : r.y + r.h, r.x : r.x + r.w]
+        if self.downscale != 1:
+            img = cv2.resize(img, (self.width, self.height), interpolation=cv2.INTER_AREA)
+        return np.ascontiguousarray(img, dtype=np.float32)
+
+    def _iter_raw(self) -> Iterator[tuple[int, np.ndarray, str]]:
+        if self.kind == "video":
+            cap = cv2.VideoCapture(self.path)
+            try:
+                index = 1
+                while index < self.frame_numbers[0]:
+                    if not cap.grab():
+                        raise PlateError(f"{self.path}: the video ended at frame {index - 1} while seeking")
+                    index += 1
+                for number in self.frame_numbers:
+                    ok, img = cap.read()
+                    if not ok:
+                        raise PlateError(
+                            f"{self.path}: frame {number}: the video ended early (the container says "
+                            f"{self._all_frames[-1]} frames)"
+                        )
+                    yield number, img, self.path
+            finally:
+                cap.release()
+        else:
+            for number in self.frame_numbers:
+                yield number, self._read_sequence_frame(number), self._seq.frame(number)
+
+    def iter_luma(self) -> Iterator[np.ndarray]:
+        """Yield every frame as float32 luminance, shape (height, width), values in [0, 1]."""
+        for number, img, where in self._iter_raw():
+            yield self._prepare(img, number, where)
+
+    def read_rgb(self, number: int | None = None) -> np.ndarray:
+        """One frame as float32 RGB, shape (height, width, 3), display-encoded, in [0, 1].
+
+        Defaults to the first frame of the range, the reference (rest) frame of the analysis.
+        """
+        number = self.first_frame if number is None else number
+        if self.kind == "video":
+            cap = cv2.VideoCapture(self.path)
+            try:
+                for _ in range(number - 1):
+                    cap.grab()
+                ok, img = cap.read()
+            finally:
+                cap.release()
+            if not ok:
+                raise PlateError(f"{self.path}: frame {number}: cannot decode")
+            where = self.path
+        else:
+            img, where = self._read_sequence_frame(number), self._seq.frame(number)
+        if img.ndim == 2:
+            img = np.repeat(img[:, :, None], 3, axis=2)
+        out = self._prepare(img, number, where, luma=False)
+        return np.ascontiguousarray(out[:, :, 2::-1])
+
+    def describe(self) -> str:
+        extra = f", roi {self.roi}" if self.roi else ""
+        extra += f", downscale {self.downscale:g}" if self.downscale != 1 else ""
+        return (
+            f"{self.path}: {self.frames} frames {self.frame_numbers[0]}-{self.frame_numbers[-1]}, "
+            f"{self.width}x{self.height}{extra}, {self.fps:g} fps ({self.fps_source})"
+        )
+
+
+def _read_exr_luma_rgb(fname: str) -> np.ndarray:
+    """Read an EXR frame as display-encoded BGR float32 (OpenCV order), for the flow stage."""
+    import OpenEXR
+
+    try:
+        f = OpenEXR.File(fname, separate_channels=True)
+    except Exception as exc:
+        raise PlateError(f"{fname}: cannot read this EXR ({exc})") from exc
+    ch = f.channels()
+    if all(c in ch for c in "RGB"):
+        img = np.dstack([ch["B"].pixels, ch["G"].pixels, ch["R"].pixels]).astype(np.float32)
+    elif "Y" in ch:
+        img = ch["Y"].pixels.astype(np.float32)
+    else:
+        raise PlateError(f"{fname}: no R,G,B or Y channels (found {', '.join(sorted(ch))})")
+    # scene-linear to a display-like encoding, so noise and contrast behave as in video
+    img = np.clip(img, 0, None)
+    return np.where(img <= 0.0031308, 12.92 * img, 1.055 * np.power(img, 1 / 2.4) - 0.055).astype(np.float32)

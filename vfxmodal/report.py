@@ -1,0 +1,114 @@
+"""Pictures of an analysis: the spectrum with its selected peaks, and a contact sheet of mode shapes.
+
+Mode shapes are shown as in the paper's Fig. 2: phase → hue, magnitude → brightness, one tile for
+the x component and one for y, over a dimmed rest frame.
+"""
+
+from __future__ import annotations
+
+import os
+
+import cv2
+import numpy as np
+
+from .extract import Analysis
+
+
+def shape_to_rgb(component: np.ndarray, gain: float | None = None) -> np.ndarray:
+    """Colour one complex component (H, W): hue = phase, value = |φ| / gain. Returns uint8 RGB."""
+    mag = np.abs(component)
+    gain = float(np.percentile(mag, 99.5)) if gain is None else gain
+    hsv = np.empty(component.shape + (3,), np.float32)
+    hsv[..., 0] = (np.angle(component) % (2 * np.pi)) * (180 / np.pi)  # OpenCV float hue in degrees
+    hsv[..., 1] = 1.0
+    hsv[..., 2] = np.clip(mag / max(gain, 1e-12), 0, 1)
+    return (cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB) * 255).astype(np.uint8)
+
+
+def contact_sheet(analysis: Analysis, rest: np.ndarray | None = None, tile_width: int = 360) -> np.ndarray:
+    """One row per mode: the rest frame with the mask, the x shape and the y shape. uint8 RGB."""
+    h, w = analysis.modeset.shape
+    scale = tile_width / w
+    th = max(1, round(h * scale))
+    label_h = 26
+    rows = []
+    base = None
+    if rest is not None:
+        base = cv2.resize((np.clip(rest, 0, 1) * 255).astype(np.uint8), (tile_width, th), interpolation=cv2.INTER_AREA)
+    for k, mode in enumerate(analysis.modeset.modes):
+        gain = float(np.percentile(np.abs(mode.shape), 99.5))
+        tiles = []
+        for c, name in ((0, "x"), (1, "y")):
+            rgb = cv2.resize(shape_to_rgb(mode.shape[:, :, c], gain), (tile_width, th), interpolation=cv2.INTER_AREA)
+            if base is not None:
+                rgb = np.maximum(rgb, (base * 0.25).astype(np.uint8))
+            tiles.append(_label(rgb, f"mode {k}  {mode.frequency:.4g} Hz  {name}", label_h))
+        if base is not None:
+            m = cv2.resize(analysis.bank.mask, (tile_width, th)) > 0.5
+            shown = base.copy()
+            shown[~m] = (shown[~m] * 0.35).astype(np.uint8)
+            damp = f"xi {'<=' if not mode.damping_resolved else ''}{mode.damping:.3g}"
+            tiles.insert(0, _label(shown, f"rest + mask   {damp}", label_h))
+        rows.append(np.hstack(tiles))
+    return np.vstack(rows)
+
+
+def _label(img: np.ndarray, text: str, height: int) -> np.ndarray:
+    bar = np.full((height, img.shape[1], 3), 24, np.uint8)
+    cv2.putText(bar, text, (6, height - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (235, 235, 235), 1, cv2.LINE_AA)
+    return np.vstack([bar, img])
+
+
+def spectrum_plot(analysis: Analysis, path: str) -> None:
+    """Power spectrum (dB, px²) with the selected peaks marked and labelled, as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bank = analysis.bank
+    f = bank.frequencies[1:]
+    db = 10 * np.log10(np.maximum(bank.power[1:], 1e-300))
+    fig, ax = plt.subplots(figsize=(10, 4), dpi=110)
+    ax.plot(f, db, lw=0.8, color="#2b6cb0")
+    for k, mode in enumerate(analysis.modeset.modes):
+        p = 10 * np.log10(max(mode.power, 1e-300))
+        ax.plot([mode.frequency], [p], "v", color="#c53030", ms=7)
+        ax.annotate(
+            f"{k}: {mode.frequency:.4g} Hz",
+            (mode.frequency, p),
+            textcoords="offset points",
+            xytext=(4, 6),
+            fontsize=8,
+            color="#c53030",
+        )
+    ax.set_xlabel(
+        f"frequency (Hz)   —   {bank.fps:g} fps capture, {bank.frames} frames, resolution {bank.resolution:.3g} Hz"
+    )
+    ax.set_ylabel("power in mask (dB re 1 px²)")
+    ax.set_xlim(0, bank.fps / 2)
+    ax.grid(alpha=0.3)
+    ax.set_title(os.path.basename(bank.plate.path))
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_report(analysis: Analysis, folder: str) -> list[str]:
+    """Write ``spectrum.png``, ``spectrum.csv`` and ``modes.png`` into ``folder``; returns the paths."""
+    os.makedirs(folder, exist_ok=True)
+    spec_png = os.path.join(folder, "spectrum.png")
+    spectrum_plot(analysis, spec_png)
+    csv = os.path.join(folder, "spectrum.csv")
+    np.savetxt(
+        csv,
+        np.column_stack([analysis.bank.frequencies, analysis.bank.power]),
+        delimiter=",",
+        header="frequency_hz,power_px2",
+        comments="",
+        fmt="%.9g",
+    )
+    sheet = os.path.join(folder, "modes.png")
+    rest = analysis.bank.plate.read_rgb()
+    cv2.imwrite(sheet, cv2.cvtColor(contact_sheet(analysis, rest), cv2.COLOR_RGB2BGR))
+    return [spec_png, csv, sheet]

@@ -1,0 +1,83 @@
+"""Modal dynamics: one damped oscillator per mode (paper Eq. 5), integrated exactly.
+
+The paper's Eq. 13 is explicit Euler and diverges unless ω·h < 2ξ. Here each step applies the
+exact discrete solution of Eq. 5 for a force held constant over the step (zero-order hold), so the
+simulation is stable and exact at any frame rate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+
+def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Exact one-step transition of q̈ + 2ξωq̇ + ω²q = f/m over a time step h.
+
+    Parameters
+    ----------
+    frequency : float
+        Undamped natural frequency in Hz (ω = 2π·frequency).
+    damping : float
+        Damping ratio ξ >= 0.
+    h : float
+        Time step in seconds.
+    mass : float
+        Modal mass.
+
+    Returns
+    -------
+    a : ndarray, shape (2, 2)
+        State transition: y[n+1] = a @ y[n] + b * f[n], with y = [q, q̇].
+    b : ndarray, shape (2,)
+        Response to a unit force held over the step.
+    """
+    w = 2 * np.pi * frequency
+    ac = np.array([[0.0, 1.0], [-(w**2), -2.0 * damping * w]])
+    # augmented exponential gives both the transition and the zero-order-hold input matrix
+    aug = np.zeros((3, 3))
+    aug[:2, :2] = ac
+    aug[1, 2] = 1.0 / mass
+    e = scipy.linalg.expm(aug * h)
+    return e[:2, :2], e[:2, 2]
+
+
+def simulate(
+    frequencies: np.ndarray,
+    dampings: np.ndarray,
+    forces: np.ndarray,
+    h: float,
+    state: np.ndarray | None = None,
+    masses: np.ndarray | None = None,
+) -> np.ndarray:
+    """Integrate independent modal oscillators under given modal forces.
+
+    Parameters
+    ----------
+    frequencies, dampings : ndarray, shape (K,)
+        Natural frequencies (Hz) and damping ratios.
+    forces : ndarray, shape (T, K)
+        Modal force of each mode, held constant over each step.
+    h : float
+        Step in seconds.
+    state : ndarray, shape (K, 2), optional
+        Initial [q, q̇] per mode (zero by default).
+    masses : ndarray, shape (K,), optional
+        Modal masses (1 by default).
+
+    Returns
+    -------
+    q : ndarray, shape (T, K, 2)
+        State [q, q̇] at the start of each step (q[0] is the initial state).
+    """
+    k = len(frequencies)
+    masses = np.ones(k) if masses is None else masses
+    y = np.zeros((k, 2)) if state is None else np.array(state, float)
+    mats = [step_matrices(frequencies[i], dampings[i], h, masses[i]) for i in range(k)]
+    a = np.stack([m[0] for m in mats])  # (K, 2, 2)
+    b = np.stack([m[1] for m in mats])  # (K, 2)
+    out = np.empty((len(forces), k, 2))
+    for n, f in enumerate(forces):
+        out[n] = y
+        y = np.einsum("kij,kj->ki", a, y) + b * f[:, None]
+    return out

@@ -1,0 +1,162 @@
+"""Temporal spectra of displacement fields: the mode bank of paper §4.1.
+
+Every frequency ω of the temporal Fourier transform of the (filtered) displacement field is a
+candidate complex mode shape φ'(ω); the power spectrum is the mean |φ'|² inside the mask.
+
+Conventions. Signals are windowed (:func:`window`) after removing their temporal mean, and spectra are
+scaled so that a sinusoidal displacement of amplitude *a* px has |φ'| = *a* at its frequency:
+``power`` is then a mean squared amplitude in px² and ``sqrt(power)`` reads as pixels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.fft
+import scipy.signal
+
+from .pyramid import WORKERS
+
+#: fraction of the clip tapered by the analysis window (half at each end)
+TAPER = 0.1
+
+
+def window(frames: int) -> np.ndarray:
+    """The analysis window, float64 of shape (frames,): a Tukey window tapering 5 % at each end.
+
+    A Hann window would suppress the start of the clip, where a struck object rings hardest;
+    the short taper keeps that energy while its smooth ends still stop slow drift from leaking
+    across the spectrum.
+    """
+    return scipy.signal.windows.tukey(frames, TAPER, sym=False)
+
+
+def frequency_axis(frames: int, fps: float) -> np.ndarray:
+    """Frequencies in Hz of the one-sided spectrum of ``frames`` samples at ``fps``."""
+    return np.fft.rfftfreq(frames, d=1.0 / fps)
+
+
+def power_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """Mask-weighted mean power spectrum of a displacement volume.
+
+    Parameters
+    ----------
+    volume : ndarray of float32, shape (T, C, N)
+        T frames of C displacement components (x, y) at N pixels, px.
+    weights : ndarray, shape (N,)
+        Mask weight of each pixel (0 outside the object).
+    chunk : int
+        Pixels transformed at a time (bounds the temporaries to ~T × C × chunk × 8 bytes).
+
+    Returns
+    -------
+    power : ndarray of float64, shape (T // 2 + 1,)
+        Σ_n w_n Σ_c |Φ_cn(f)|² / Σ_n w_n: the mean squared amplitude in px² at each frequency.
+    """
+    t = volume.shape[0]
+    win = window(t).astype(np.float32)[:, None, None]
+    scale = (2.0 / float(win.sum())) ** 2
+    idx = np.flatnonzero(weights > 0)
+    out = np.zeros(t // 2 + 1)
+    for start in range(0, len(idx), chunk):
+        sel = idx[start : start + chunk]
+        block = volume[:, :, sel].astype(np.float32)
+        block -= block.mean(axis=0, keepdims=True)
+        block *= win
+        spec = scipy.fft.rfft(block, axis=0, workers=WORKERS)
+        out += (spec.real**2 + spec.imag**2).sum(axis=1) @ weights[sel].astype(np.float64)
+    return out * scale / max(float(weights[idx].sum()), 1e-30)
+
+
+def dft_matrix(freqs: np.ndarray, frames: int, fps: float, start: int = 0) -> np.ndarray:
+    """Windowed DFT rows at arbitrary frequencies, scaled to amplitude (see module notes).
+
+    Returns complex128 of shape (K, n) for frames ``start .. start + n`` of a ``frames``-long clip,
+    where n = frames − start.
+    """
+    t = np.arange(start, frames)
+    win = window(frames)
+    scale = 2.0 / win.sum()
+    return scale * win[t][None, :] * np.exp(-2j * np.pi * np.outer(freqs, t) / fps)
+
+
+def dft_at(volume: np.ndarray, freqs: np.ndarray, fps: float) -> np.ndarray:
+    """Spectra of every series at the given frequencies (mean removed).
+
+    Parameters
+    ----------
+    volume : ndarray of float32, shape (T, P)
+    freqs : ndarray, shape (K,)
+        Frequencies in Hz (need not be FFT bins).
+    fps : float
+
+    Returns
+    -------
+    phi : ndarray of complex64, shape (K, P)
+    """
+    acc = SpectralAccumulator(freqs, volume.shape[0], fps, volume.shape[1])
+    for start in range(0, volume.shape[0], acc.chunk):
+        acc.add_block(start, volume[start : start + acc.chunk])
+    return acc.result()
+
+
+class SpectralAccumulator:
+    """Streaming windowed DFT at chosen frequencies: feed frames in order, read the spectra at the end.
+
+    Frames are buffered and folded in with one real matrix product per ``chunk`` frames, so a long
+    clip costs O(K·P) memory instead of O(T·P).
+
+    Parameters
+    ----------
+    freqs : ndarray, shape (K,)
+        Frequencies in Hz.
+    frames : int
+        Total number of frames that will be added.
+    fps : float
+    size : int
+        Values per frame (P).
+    """
+
+    def __init__(self, freqs: np.ndarray, frames: int, fps: float, size: int, chunk: int = 64) -> None:
+        self.freqs = np.asarray(freqs, float)
+        self.frames, self.fps, self.size, self.chunk = frames, fps, size, chunk
+        self._sum = np.zeros((2 * len(self.freqs), size), np.float64)
+        self._mean = np.zeros(size, np.float64)
+        self._buf = np.empty((chunk, size), np.float32)
+        self._n = 0  # frames in the buffer
+        self._next = 0  # index of the next frame
+
+    def add(self, field: np.ndarray) -> None:
+        """Add the next frame's values (any shape with ``size`` elements)."""
+        self._buf[self._n] = field.reshape(-1)
+        self._n += 1
+        if self._n == self.chunk:
+            self._flush()
+
+    def add_block(self, start: int, block: np.ndarray) -> None:
+        """Add consecutive frames ``start .. start + len(block)`` at once (shape (n, P))."""
+        if start != self._next or self._n:
+            raise ValueError("frames must be added in order")
+        self._fold(start, np.asarray(block, np.float32))
+
+    def _fold(self, start: int, block: np.ndarray) -> None:
+        e = dft_matrix(self.freqs, self.frames, self.fps, start)[:, : len(block)]
+        rows = np.concatenate([e.real, e.imag]).astype(np.float32)
+        self._sum += rows @ block
+        self._mean += block.sum(axis=0, dtype=np.float64)
+        self._next = start + len(block)
+
+    def _flush(self) -> None:
+        if self._n:
+            n, self._n = self._n, 0
+            self._fold(self._next, self._buf[:n])
+
+    def result(self) -> np.ndarray:
+        """Spectra (K, P) complex64, with the temporal mean's leakage removed."""
+        self._flush()
+        if self._next != self.frames:
+            raise ValueError(f"expected {self.frames} frames, got {self._next}")
+        k = len(self.freqs)
+        mean = self._mean / self.frames
+        e = dft_matrix(self.freqs, self.frames, self.fps).sum(axis=1)  # response of the window to a constant
+        phi = self._sum[:k] + 1j * self._sum[k:] - np.outer(e, mean)
+        return phi.astype(np.complex64)

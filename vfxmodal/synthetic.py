@@ -1,0 +1,290 @@
+"""Synthetic plates with known modes: the ground truth for tests, the demo and the benchmarks.
+
+A scene is one or more textured cantilever bars, clamped at the left against a textured static
+background. Each bar vibrates as a known sum of modes (Euler–Bernoulli cantilever shapes at chosen
+frequencies and damping ratios), driven by broadband random forces, so every mode shows up as a
+Lorentzian peak as it does in real ambient footage. Frames are rendered by exact backward warping
+of band-limited textures (cubic splines, no fixed-point interpolation), with sub-pixel motion,
+sensor noise and 8-bit quantisation; :func:`write_video` adds lossy compression.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+import scipy.ndimage as ndi
+
+from .simulate import simulate
+
+# Euler–Bernoulli cantilever eigenvalues βL for the first modes
+_BETA = (1.8751040687, 4.6940911330, 7.8547574382, 10.9955407349)
+
+
+def cantilever_shape(s: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cantilever mode ``n`` (0-based) at s = x/L in [0, 1]: deflection and its slope d/ds.
+
+    Normalised so that the tip deflection is 1; zero for s < 0 (the clamp).
+    """
+    b = _BETA[n]
+    sig = (np.cosh(b) + np.cos(b)) / (np.sinh(b) + np.sin(b))
+    sc = np.clip(s, 0.0, 1.0)
+    y = np.cosh(b * sc) - np.cos(b * sc) - sig * (np.sinh(b * sc) - np.sin(b * sc))
+    dy = b * (np.sinh(b * sc) + np.sin(b * sc) - sig * (np.cosh(b * sc) - np.cos(b * sc)))
+    norm = np.cosh(b) - np.cos(b) - sig * (np.sinh(b) - np.sin(b))  # deflection at the tip
+    y, dy = y / norm, dy / norm
+    return np.where(s < 0, 0.0, y), np.where(s < 0, 0.0, dy)
+
+
+def band_limited_texture(shape: tuple[int, int], rng: np.random.Generator, fmax: float = 0.2) -> np.ndarray:
+    """Random texture with spatial frequencies between ~0.02 and ``fmax`` cycles/px, mean 0, std 1."""
+    noise = rng.standard_normal(shape)
+    fy = np.fft.fftfreq(shape[0])[:, None]
+    fx = np.fft.rfftfreq(shape[1])[None, :]
+    r = np.sqrt(fx**2 + fy**2)
+    with np.errstate(divide="ignore"):
+        env = np.exp(-0.5 * (np.log2(np.maximum(r, 1e-6) / (fmax / 3)) / 1.1) ** 2)
+    env[r > fmax * 1.25] = 0
+    env[0, 0] = 0
+    tex = np.fft.irfft2(np.fft.rfft2(noise) * env, s=shape)
+    return (tex / tex.std()).astype(np.float32)
+
+
+@dataclass
+class Bar:
+    """A cantilever bar in the scene, in pixels: clamp at x0, free tip at x1, centre row y, thickness."""
+
+    x0: float
+    x1: float
+    y: float
+    thickness: float
+    modes: list[tuple[float, float, float]]  # (frequency Hz, damping ratio, tip amplitude px)
+    color: tuple[float, float, float] = (0.95, 0.62, 0.30)
+
+
+@dataclass
+class SyntheticScene:
+    """A rendered-on-demand synthetic plate and its ground truth.
+
+    Attributes
+    ----------
+    width, height, frames : int
+    fps : float
+    bars : list of Bar
+    frequencies, dampings : ndarray, shape (K,)
+        Every mode of every bar, in the order of ``shapes``.
+    shapes : ndarray of float32, shape (K, H, W, 2)
+        Real mode shapes (x, y) in px per unit modal coordinate, zero off their bar.
+    owner : ndarray of int, shape (K,)
+        Index of the bar each mode belongs to.
+    q : ndarray, shape (frames, K)
+        Modal coordinates of each frame (q[0] = 0: frame 0 is the rest state).
+    mask : ndarray of float32, shape (H, W)
+        1 on the bars at rest, 0 elsewhere.
+    """
+
+    width: int
+    height: int
+    frames: int
+    fps: float
+    bars: list[Bar]
+    noise: float
+    seed: int
+    excitation: str = "tap"
+    frequencies: np.ndarray = field(init=False)
+    dampings: np.ndarray = field(init=False)
+    shapes: np.ndarray = field(init=False)
+    owner: np.ndarray = field(init=False)
+    q: np.ndarray = field(init=False)
+    mask: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        h, w = self.height, self.width
+        rng = np.random.default_rng(self.seed)
+        yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+        self._bg = 0.5 + 0.09 * band_limited_texture((h, w), rng)
+        self._layers = []
+        freqs, damps, shapes, owner, amps = [], [], [], [], []
+        mask = np.zeros((h, w), np.float32)
+        for bi, bar in enumerate(self.bars):
+            s = (xx - bar.x0) / (bar.x1 - bar.x0)
+            for n, (f, xi, amp) in enumerate(bar.modes):
+                dy, slope = cantilever_shape(s, n)
+                shape = np.zeros((h, w, 2), np.float32)
+                shape[:, :, 1] = dy
+                # Euler–Bernoulli kinematics: sections stay normal to the neutral axis
+                shape[:, :, 0] = -(yy - bar.y) * slope / (bar.x1 - bar.x0)
+                freqs.append(f)
+                damps.append(xi)
+                amps.append(amp)
+                shapes.append(shape)
+                owner.append(bi)
+            tex = 0.5 + 0.2 * band_limited_texture((h, w), rng)
+            alpha = _bar_alpha(xx, yy, bar)
+            mask = np.maximum(mask, (alpha > 0.5).astype(np.float32))
+            self._layers.append(
+                (ndi.spline_filter(tex, order=3), alpha.astype(np.float32), np.array(bar.color, np.float32))
+            )
+        self.frequencies = np.array(freqs)
+        self.dampings = np.array(damps)
+        self.owner = np.array(owner)
+        self.mask = mask
+        self.q = _modal_coordinates(
+            self.frequencies, self.dampings, np.array(amps), self.frames, self.fps, self.excitation, rng
+        )
+        self.shapes = np.stack(shapes)
+        self.shapes *= (self.mask > 0)[None, :, :, None]  # ground truth lives on the bars
+        self._fields = [np.stack(shapes)[self.owner == bi] for bi in range(len(self.bars))]
+        self._bg_color = np.array((0.55, 0.70, 0.95), np.float32)
+
+    def displacement(self, t: int) -> np.ndarray:
+        """True displacement (2, H, W) at frame t on the bars (rest coordinates), zero elsewhere."""
+        d = np.tensordot(self.q[t], self.shapes, axes=1)
+        return np.ascontiguousarray(d.transpose(2, 0, 1), np.float32)
+
+    def render(self, t: int, rng: np.random.Generator | None = None) -> np.ndarray:
+        """Frame t as RGB float32 (H, W, 3) in [0, 1], with sensor noise, before quantisation."""
+        rng = np.random.default_rng((self.seed, t)) if rng is None else rng
+        h, w = self.height, self.width
+        img = self._bg[:, :, None] * self._bg_color[None, None, :]
+        for bi, (coef, alpha, color) in enumerate(self._layers):
+            bar = self.bars[bi]
+            qv = self.q[t, self.owner == bi]
+            field = np.tensordot(qv, self._fields[bi], axes=1)  # (H, W, 2) on rest coordinates
+            margin = int(np.ceil(np.abs(field[:, :, 1]).max() + bar.thickness / 2 + 4))
+            r0, r1 = max(0, int(bar.y - margin)), min(h, int(bar.y + margin) + 1)
+            yy, xx = np.mgrid[r0:r1, 0:w].astype(np.float64)
+            X, Y = xx.copy(), yy.copy()
+            for _ in range(3):  # solve x = X + D(X) for the rest position X of each output pixel
+                dx = ndi.map_coordinates(field[:, :, 0], [Y, X], order=1, mode="nearest")
+                dy = ndi.map_coordinates(field[:, :, 1], [Y, X], order=1, mode="nearest")
+                X, Y = xx - dx, yy - dy
+            tex = ndi.map_coordinates(coef, [Y, X], order=3, prefilter=False, mode="mirror")
+            a = ndi.map_coordinates(alpha, [Y, X], order=1, mode="constant")
+            region = img[r0:r1]
+            img[r0:r1] = a[:, :, None] * (tex[:, :, None] * color) + (1 - a[:, :, None]) * region
+        if self.noise > 0:
+            img = img + rng.normal(0.0, self.noise, img.shape)
+        return np.clip(img, 0.0, 1.0).astype(np.float32)
+
+    def render_u8(self, t: int) -> np.ndarray:
+        """Frame t as 8-bit RGB, the way a camera would store it."""
+        return np.rint(self.render(t) * 255).astype(np.uint8)
+
+
+def _modal_coordinates(
+    freqs: np.ndarray,
+    damps: np.ndarray,
+    amps: np.ndarray,
+    frames: int,
+    fps: float,
+    excitation: str,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Modal coordinates (frames, K) starting at rest, each mode peaking at its amplitude.
+
+    ``tap``: an impulse at frame 0 (the object is struck, as in the paper's Wireman) plus a weak
+    ambient force; ``ambient``: broadband random forcing only (every mode a Lorentzian peak).
+    """
+    k = len(freqs)
+    forces = rng.standard_normal((frames, k))
+    if excitation == "tap":
+        forces *= 0.02
+        forces[0] += 1.0 / (1.0 / fps)  # unit impulse over the first step
+    elif excitation != "ambient":
+        raise ValueError(f"excitation: expected 'tap' or 'ambient', got {excitation!r}")
+    if excitation == "tap":
+        # scale the forcing of each mode so the impulse responses have comparable size
+        forces *= (2 * np.pi * freqs)[None, :]
+    q = simulate(freqs, damps, forces, 1.0 / fps)[:, :, 0]
+    q /= np.maximum(np.abs(q).max(axis=0), 1e-30)
+    return q * amps[None, :]
+
+
+def _bar_alpha(xx: np.ndarray, yy: np.ndarray, bar: Bar) -> np.ndarray:
+    """Anti-aliased coverage of a bar with a rounded free end (1 inside, 0 outside, ~1 px ramp)."""
+    half = bar.thickness / 2
+    dist_y = np.abs(yy - bar.y) - half
+    dist_x = np.maximum(xx - bar.x1, 0.0)
+    d = np.where(xx > bar.x1, np.hypot(dist_x, np.abs(yy - bar.y)) - half, dist_y)
+    cover = np.clip(0.5 - d, 0.0, 1.0)
+    return np.where(xx < bar.x0 - 4, 0.0, cover)
+
+
+def bar_scene(
+    width: int = 384,
+    height: int = 216,
+    frames: int = 300,
+    fps: float = 60.0,
+    modes: list[tuple[float, float, float]] | None = None,
+    noise: float = 0.004,
+    seed: int = 1,
+    excitation: str = "tap",
+) -> SyntheticScene:
+    """One horizontal cantilever bar across the frame.
+
+    ``modes`` lists (frequency Hz, damping ratio, tip amplitude px) for the bar's first modes
+    (at most four); the default rings at 2.5, 6.5 and 11 Hz.
+    """
+    modes = modes or [(2.5, 0.02, 0.8), (6.5, 0.015, 0.35), (11.0, 0.01, 0.15)]
+    bar = Bar(x0=0.12 * width, x1=0.9 * width, y=0.5 * height, thickness=0.16 * height, modes=modes)
+    return SyntheticScene(width, height, frames, fps, [bar], noise, seed, excitation)
+
+
+def two_bar_scene(
+    width: int = 320,
+    height: int = 240,
+    frames: int = 300,
+    fps: float = 60.0,
+    upper: tuple[float, float, float] = (3.0, 0.02, 0.6),
+    lower: tuple[float, float, float] = (7.0, 0.02, 0.6),
+    noise: float = 0.004,
+    seed: int = 2,
+    excitation: str = "tap",
+) -> SyntheticScene:
+    """Two bars, one above the other, each ringing in one mode at its own frequency."""
+    bars = [
+        Bar(0.1 * width, 0.85 * width, 0.3 * height, 0.14 * height, [upper]),
+        Bar(0.1 * width, 0.85 * width, 0.72 * height, 0.14 * height, [lower], color=(0.5, 0.9, 0.45)),
+    ]
+    return SyntheticScene(width, height, frames, fps, bars, noise, seed, excitation)
+
+
+def write_video(path: str | os.PathLike, scene: SyntheticScene, quality: str = "mp4v") -> str:
+    """Encode the scene as a lossy MPEG-4 video (the compression real footage has)."""
+    path = os.fspath(path)
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*quality), scene.fps, (scene.width, scene.height))
+    if not writer.isOpened():
+        raise RuntimeError(f"{path}: OpenCV cannot encode {quality!r} video here")
+    try:
+        for t in range(scene.frames):
+            writer.write(cv2.cvtColor(scene.render_u8(t), cv2.COLOR_RGB2BGR))
+    finally:
+        writer.release()
+    return path
+
+
+def write_sequence(folder: str | os.PathLike, scene: SyntheticScene, name: str = "plate", first: int = 1001) -> str:
+    """Write the scene as an 8-bit PNG sequence ``name.####.png`` and a ``mask.png``; returns the pattern."""
+    folder = os.fspath(folder)
+    os.makedirs(folder, exist_ok=True)
+    for t in range(scene.frames):
+        cv2.imwrite(
+            os.path.join(folder, f"{name}.{first + t:04d}.png"), cv2.cvtColor(scene.render_u8(t), cv2.COLOR_RGB2BGR)
+        )
+    cv2.imwrite(os.path.join(folder, "mask.png"), (scene.mask > 0.5).astype(np.uint8) * 255)
+    return os.path.join(folder, f"{name}.####.png")
+
+
+def demo_scene() -> SyntheticScene:
+    """The built-in demo plate: a bar struck once, ringing at 2.5, 6.5 and 11 Hz, 4 s at 60 fps."""
+    return bar_scene(
+        width=480,
+        height=270,
+        frames=240,
+        fps=60.0,
+        modes=[(2.5, 0.02, 0.9), (6.5, 0.015, 0.6), (11.0, 0.01, 0.45)],
+        seed=7,
+    )
