@@ -177,7 +177,8 @@ def compute_mode_bank(
             f = np.stack([cv2.resize(c, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) for c in f])
         volume[i] = f.reshape(2, -1)
     t_sp = time.perf_counter()
-    weights = cv2.resize(mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA).reshape(-1)
+    confidence = cv2.resize(filt.confidence, (grid[1], grid[0]), interpolation=cv2.INTER_AREA)
+    weights = (cv2.resize(mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) * confidence).reshape(-1)
     freqs = frequency_axis(t, plate.fps)
     power = power_spectrum(volume, weights)
     timings = {"setup": t_setup, **timing, "spectrum": time.perf_counter() - t_sp}

@@ -170,7 +170,10 @@ def _inverse_2x2(m: np.ndarray, regularization: float) -> np.ndarray:
     """
     a, b, c = m
     tr = a + c
-    lam = np.float32(regularization) * tr * np.float32(0.5) + np.float32(1e-12) * float(tr.max() or 1.0)
+    # relative term: edges get the normal-flow solution; absolute term (a fraction of the
+    # information of well-textured pixels): flat pixels shrink towards zero instead of amplifying noise
+    floor = float(np.percentile(tr, 90)) or float(tr.max()) or 1.0
+    lam = np.float32(regularization) * tr * np.float32(0.5) + np.float32(regularization * floor)
     a, c = a + lam, c + lam
     det = a * c - b * b
     return np.stack([c / det, -b / det, a / det]).astype(np.float32)
@@ -279,6 +282,9 @@ class ContrastFilter:
             self._inv_bw = (1.0 / np.maximum(bw, 1e-6 * float(bw.max()) + 1e-30)).astype(np.float32)
         else:
             self.factor = 1
+            bw = self.weight
+        #: confidence of each output value (the blurred weight), on the output grid
+        self.confidence = (bw / max(float(bw.max()), 1e-30)).astype(np.float32)
         self.out_shape = decimated_shape(self.shape, self.factor)
 
     def apply(self, u: np.ndarray) -> np.ndarray:
