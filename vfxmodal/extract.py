@@ -270,7 +270,9 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
         damping, resolved = _damping(bank, peak, phi_grid[k])
         shape = rotate_to_real(shape, bank.mask)
         shape, _ = normalize_shape(shape, bank.mask)
-        modes.append(Mode(peak.frequency, damping, shape, resolved, peak.power))
+        # EXR float attributes are 32-bit: keep the values the file will hold, so JSON and file agree
+        f32 = lambda v: float(np.float32(v))  # noqa: E731
+        modes.append(Mode(f32(peak.frequency), f32(damping), shape, resolved, f32(peak.power)))
         log.info(
             "mode %d: %.4g Hz, damping %s%.3g, amplitude %.3g px, %+.1f dB prominence",
             k,

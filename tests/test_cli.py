@@ -1,0 +1,96 @@
+"""The command line, driven as a user would, and the mode-file contract checker."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from vfxmodal import read_modes, write_modes
+from vfxmodal.cli import main
+from vfxmodal.errors import ModeFileError
+from vfxmodal.io.modefile import Mode, ModeSet
+
+CHECKER = Path(__file__).resolve().parents[2] / "shared" / "tools" / "check-mode-file"
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "vfxmodal.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path):
+    scene, video = bar
+    mask = tmp_path / "mask.png"
+    cv2.imwrite(str(mask), (scene.mask > 0.5).astype(np.uint8) * 255)
+    out = tmp_path / "modes.exr"
+    res = run("modes", video, "--fps", 60, "--mask", mask, "--count", 3, "-o", out, "--json",
+              "--report", tmp_path / "report")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)  # stdout holds the JSON alone; progress went to stderr
+    assert "phase flow" in res.stderr
+    assert summary["fps"] == 60 and summary["frames"] == 300 and summary["resolution"] == [384, 216]
+    assert [round(m["frequency"]) for m in summary["modes"]] == [2, 6, 11]
+    modes = read_modes(out)
+    assert [m.frequency for m in modes.modes] == [m["frequency"] for m in summary["modes"]]
+    assert modes.fps == 60 and modes.shape == (216, 384)
+    for name in ("spectrum.png", "modes.png", "spectrum.csv"):
+        assert (tmp_path / "report" / name).stat().st_size > 0
+    assert cv2.imread(str(tmp_path / "report" / "modes.png")).shape[1] == 3 * 360
+    if CHECKER.exists():
+        js = tmp_path / "modes.json"
+        js.write_text(res.stdout)
+        check = subprocess.run([sys.executable, CHECKER, out, "--json", js], capture_output=True, text=True)
+        assert check.returncode == 0, check.stdout + check.stderr
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["modes", "{tmp}/missing.mp4", "--fps", "60"], "missing.mp4: no such file"),
+        (["modes", "{video}", "--fps", "abc"], "--fps: expected a number"),
+        (["modes", "{video}", "--fps", "60", "--freqs", "6,x"], "freqs: expected frequencies"),
+        (["modes", "{video}", "--fps", "60", "--fmin", "50"], "outside 0-30 Hz"),
+        (["modes", "{video}", "--fps", "60", "--mask", "{tmp}/small.png"], "must be the size of the plate"),
+        (["modes", "{video}", "--fps", "60", "--freqs", "45"], "above the Nyquist limit"),
+        (["modes", "{video}", "--fps", "60", "--frames", "1-5"], "at least 16"),
+    ],
+)
+def test_user_mistakes_exit_2_with_one_clear_line_and_no_output(bar, tmp_path, args, message):
+    _, video = bar
+    cv2.imwrite(str(tmp_path / "small.png"), np.zeros((10, 10), np.uint8))
+    out = tmp_path / "out.exr"
+    argv = [a.format(tmp=tmp_path, video=video) for a in args] + ["-o", str(out)]
+    res = run(*argv)
+    assert res.returncode == 2
+    assert message in res.stderr and "Traceback" not in res.stderr
+    assert not out.exists() and not list(tmp_path.glob(".tmp-*"))
+
+
+def test_demo_runs_and_recovers_its_modes(tmp_path, capsys):
+    assert main(["-q", "demo", str(tmp_path / "demo")]) == 0
+    text = capsys.readouterr().out
+    assert (tmp_path / "demo" / "modes.exr").exists() and (tmp_path / "demo" / "report" / "modes.png").exists()
+    errors = [float(line.split()[4]) for line in text.splitlines() if line.strip().endswith(tuple("0123456789"))
+              and "MAC" in line]
+    assert len(errors) == 3 and max(abs(e) for e in errors) < 0.5
+
+
+def test_mode_file_round_trip_and_bad_files(tmp_path):
+    rng = np.random.default_rng(0)
+    shapes = [(rng.standard_normal((8, 12, 2)) + 1j * rng.standard_normal((8, 12, 2))).astype(np.complex64)
+              for _ in range(2)]
+    ms = ModeSet([Mode(9.5, 0.01, shapes[0], False, 0.2), Mode(3.25, 0.02, shapes[1])], fps=1000, roi="1,2,12,8")
+    path = tmp_path / "m.exr"
+    write_modes(path, ms)
+    back = read_modes(path)
+    assert [m.frequency for m in back.modes] == [3.25, 9.5]  # written in ascending frequency
+    assert np.array_equal(back.modes[1].shape, shapes[0]) and not back.modes[1].damping_resolved
+    assert back.roi == "1,2,12,8" and back.fps == 1000
+    (tmp_path / "bad.exr").write_bytes(b"nope")
+    with pytest.raises(ModeFileError, match="bad.exr"):
+        read_modes(tmp_path / "bad.exr")
+    with pytest.raises(ModeFileError, match="no such mode file"):
+        read_modes(tmp_path / "none.exr")

@@ -1,0 +1,79 @@
+import logging
+
+import cv2
+import numpy as np
+import pytest
+
+from vfxmodal import Plate
+from vfxmodal.errors import ParameterError, PlateError
+from vfxmodal.synthetic import bar_scene, write_sequence, write_video
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    scene = bar_scene(width=96, height=64, frames=24, seed=3)
+    root = tmp_path_factory.mktemp("plates")
+    return scene, write_video(root / "small.mp4", scene), write_sequence(root / "seq", scene)
+
+
+def test_video_reads_every_frame_and_warns_about_the_container_rate(small, caplog):
+    scene, video, _ = small
+    with caplog.at_level(logging.WARNING, logger="vfxmodal"):
+        plate = Plate(video)
+    assert plate.fps == scene.fps and plate.fps_source == "container"
+    assert "container frame rate" in caplog.text
+    frames = list(plate.iter_luma())
+    assert len(frames) == plate.frames == scene.frames
+    assert frames[0].shape == (64, 96) and frames[0].dtype == np.float32
+    assert Plate(video, fps=1000).fps == 1000.0
+
+
+@pytest.mark.parametrize("form", ["####", "%04d", "file"])
+def test_sequence_patterns(small, form):
+    scene, _, pattern = small
+    path = pattern.replace("####", "1001") if form == "file" else pattern.replace("####", form)
+    plate = Plate(path, fps=24)
+    assert plate.frame_numbers[0] == 1001 and plate.frames == scene.frames
+
+
+def test_trim_roi_and_downscale(small):
+    scene, _, pattern = small
+    full = next(Plate(pattern, fps=24).iter_luma())
+    plate = Plate(pattern, fps=24, frames="1003-1010", roi="10,8,64,48", downscale=2)
+    assert plate.frames == 8 and (plate.width, plate.height) == (32, 24)
+    first = next(Plate(pattern, fps=24, frames="1003-1010", roi="10,8,64,48").iter_luma())
+    assert first.shape == (48, 64)
+    third = next(Plate(pattern, fps=24, frames="1001-1003").iter_luma())
+    assert np.allclose(third, full)  # the range starts where it says
+    assert plate.read_rgb().shape == (24, 32, 3)
+
+
+def test_errors_name_the_file_and_what_was_expected(small, tmp_path):
+    scene, video, pattern = small
+    cases = [
+        (lambda: Plate(tmp_path / "none.mp4"), PlateError, "no such file"),
+        (lambda: Plate(pattern), PlateError, "pass --fps"),
+        (lambda: Plate(pattern, fps=24, frames="900-1000"), PlateError, "outside the plate's frames"),
+        (lambda: Plate(pattern, fps=24, frames="1001-1010x2"), ParameterError, "consecutive"),
+        (lambda: Plate(pattern, fps=24, roi="0,0,500,10"), ParameterError, "does not fit"),
+        (lambda: Plate(pattern, fps=-3), ParameterError, "positive frame rate"),
+        (lambda: Plate(tmp_path / "notes.txt"), PlateError, "unknown plate type"),
+    ]
+    for make, kind, text in cases:
+        with pytest.raises(kind, match=text):
+            make()
+    junk = tmp_path / "junk.mp4"
+    junk.write_bytes(b"not a video at all")
+    with pytest.raises(PlateError, match="junk.mp4"):
+        Plate(junk)
+
+
+def test_sequence_with_a_gap_or_a_mismatched_frame(small, tmp_path):
+    scene, _, _ = small
+    for i in (1, 2, 4):
+        cv2.imwrite(str(tmp_path / f"gap.{i:04d}.png"), scene.render_u8(i))
+    with pytest.raises(PlateError, match="missing"):
+        Plate(tmp_path / "gap.####.png", fps=24)
+    cv2.imwrite(str(tmp_path / "gap.0003.png"), np.zeros((10, 10, 3), np.uint8))
+    with pytest.raises(PlateError, match=r"gap\.0003\.png: frame 3 is 10x10"):
+        list(Plate(tmp_path / "gap.####.png", fps=24).iter_luma())
