@@ -30,8 +30,13 @@ REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"
 
 
 def wireman(folder: str) -> tuple[str, object]:
-    scene = bar_scene(width=1280, height=720, frames=349, fps=60.0,
-                      modes=[(5.0, 0.02, 0.9), (9.5, 0.015, 0.6), (14.0, 0.01, 0.5), (19.5, 0.01, 0.4)])
+    scene = bar_scene(
+        width=1280,
+        height=720,
+        frames=349,
+        fps=60.0,
+        modes=[(5.0, 0.02, 0.9), (9.5, 0.015, 0.6), (14.0, 0.01, 0.5), (19.5, 0.01, 0.4)],
+    )
     t = time.perf_counter()
     path = write_video(os.path.join(folder, "wireman.mp4"), scene)
     print(f"rendered and encoded the synthetic clip in {time.perf_counter() - t:.1f} s (not timed below)")
@@ -48,9 +53,12 @@ def bench_extraction(path: str, scene) -> None:
     modes = extract_shapes(bank, peaks)
     t3 = time.perf_counter()
     total = t3 - t0
-    print(f"\nextraction of 349 frames 1280x720 (2 cores): {total:.1f} s total, target < 60 s "
-          f"({60 / total:.2f}x margin)")
+    print(
+        f"\nextraction of 349 frames 1280x720 (2 cores): {total:.1f} s total, target < 60 s ({60 / total:.2f}x margin)"
+    )
     for k, v in bank.timings.items():
+        if k == "shapes":
+            continue
         print(f"  {k:<9} {v:7.2f} s   {1000 * v / plate.frames:6.1f} ms/frame")
     print(f"  {'select':<9} {t2 - t1:7.2f} s")
     print(f"  {'shapes':<9} {t3 - t2:7.2f} s")
@@ -73,7 +81,7 @@ def bench_pyramid(path: str, n: int = 5) -> None:
     for f in frames:
         pt.pyramids.SteerablePyramidFreq(f.astype(np.float64), height=4, order=3, is_complex=True)
     theirs = (time.perf_counter() - t) / n
-    print(f"\ncomplex steerable pyramid, 4 levels x 4 orientations, 1280x720, one frame:")
+    print("\ncomplex steerable pyramid, 4 levels x 4 orientations, 1280x720, one frame:")
     print(f"  pyrtools SteerablePyramidFreq {1000 * theirs:7.1f} ms")
     print(f"  vfxmodal SteerablePyramid     {1000 * ours:7.1f} ms   -> {theirs / ours:.1f}x faster (target >= 5x)")
 
@@ -91,8 +99,10 @@ def bench_fork() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     rss_gb = int(out[-1]) / 2**20
-    print(f"\nfull 64 Hz fork clip (3336 frames 640x420 at 1000 fps): {out[-2]} s, peak RSS {rss_gb:.2f} GB "
-          f"(target < 4 GB); modes {' '.join(out[:-2])}")
+    print(
+        f"\nfull 64 Hz fork clip (3336 frames 640x420 at 1000 fps): {out[-2]} s, peak RSS {rss_gb:.2f} GB "
+        f"(target < 4 GB); modes {' '.join(out[:-2])}"
+    )
 
 
 def main() -> None:

@@ -26,8 +26,9 @@ def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path
     mask = tmp_path / "mask.png"
     cv2.imwrite(str(mask), (scene.mask > 0.5).astype(np.uint8) * 255)
     out = tmp_path / "modes.exr"
-    res = run("modes", video, "--fps", 60, "--mask", mask, "--count", 3, "-o", out, "--json",
-              "--report", tmp_path / "report")
+    res = run(
+        "modes", video, "--fps", 60, "--mask", mask, "--count", 3, "-o", out, "--json", "--report", tmp_path / "report"
+    )
     assert res.returncode == 0, res.stderr
     summary = json.loads(res.stdout)  # stdout holds the JSON alone; progress went to stderr
     assert "phase flow" in res.stderr
@@ -73,15 +74,19 @@ def test_demo_runs_and_recovers_its_modes(tmp_path, capsys):
     assert main(["-q", "demo", str(tmp_path / "demo")]) == 0
     text = capsys.readouterr().out
     assert (tmp_path / "demo" / "modes.exr").exists() and (tmp_path / "demo" / "report" / "modes.png").exists()
-    errors = [float(line.split()[4]) for line in text.splitlines() if line.strip().endswith(tuple("0123456789"))
-              and "MAC" in line]
+    errors = [
+        float(line.split()[4])
+        for line in text.splitlines()
+        if line.strip().endswith(tuple("0123456789")) and "MAC" in line
+    ]
     assert len(errors) == 3 and max(abs(e) for e in errors) < 0.5
 
 
 def test_mode_file_round_trip_and_bad_files(tmp_path):
     rng = np.random.default_rng(0)
-    shapes = [(rng.standard_normal((8, 12, 2)) + 1j * rng.standard_normal((8, 12, 2))).astype(np.complex64)
-              for _ in range(2)]
+    shapes = [
+        (rng.standard_normal((8, 12, 2)) + 1j * rng.standard_normal((8, 12, 2))).astype(np.complex64) for _ in range(2)
+    ]
     ms = ModeSet([Mode(9.5, 0.01, shapes[0], False, 0.2), Mode(3.25, 0.02, shapes[1])], fps=1000, roi="1,2,12,8")
     path = tmp_path / "m.exr"
     write_modes(path, ms)

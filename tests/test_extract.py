@@ -5,7 +5,7 @@ import pytest
 
 from vfxmodal import Plate, extract_modes
 from vfxmodal.modes import mac
-from vfxmodal.synthetic import bar_scene, write_sequence, write_video
+from vfxmodal.synthetic import bar_scene, write_sequence
 
 
 def match(scene, modes):
@@ -20,7 +20,7 @@ def test_frequencies_and_shapes_of_a_struck_bar(bar):
     assert len(modes) == 3
     half_bin = 0.5 * scene.fps / scene.frames
     on_bar = scene.mask > 0.5
-    for f_true, shape_true, rec in zip(scene.frequencies, scene.shapes, match(scene, modes), strict=True):
+    for f_true, rec in zip(scene.frequencies, match(scene, modes), strict=True):
         assert abs(rec.frequency - f_true) < max(0.005 * f_true, half_bin), (rec.frequency, f_true)
         # unit normalisation: max |φ| inside the mask is 1 px per unit modal coordinate
         assert np.sqrt((np.abs(rec.shape[on_bar]) ** 2).sum(-1)).max() == pytest.approx(1.0, rel=1e-4)

@@ -188,6 +188,33 @@ def compute_mode_bank(
     return ModeBank(plate, plate.fps, freqs, power, mask, volume, grid, shape_grid, settings, timings)
 
 
+def check_selection(
+    fps: float,
+    fmin: float | None = None,
+    fmax: float | None = None,
+    count: int = 5,
+    freqs: list[float | tuple[float, float]] | None = None,
+) -> None:
+    """Reject selection settings that cannot work at this frame rate, before any work starts."""
+    nyq = fps / 2
+    if freqs is not None and (fmin is not None or fmax is not None):
+        raise ParameterError("give either freqs or an fmin/fmax band, not both")
+    for name, v in (("fmin", fmin), ("fmax", fmax)):
+        if v is not None and not 0 <= v <= nyq:
+            raise ParameterError(f"{name}: {v:g} Hz is outside 0-{nyq:g} Hz (the Nyquist limit at {fps:g} fps)")
+    if fmin is not None and fmax is not None and fmin >= fmax:
+        raise ParameterError(f"fmin ({fmin:g} Hz) must be below fmax ({fmax:g} Hz)")
+    if count < 1:
+        raise ParameterError(f"count: expected at least 1, got {count}")
+    for req in freqs or []:
+        top = req[1] if isinstance(req, tuple) else req
+        if top > nyq:
+            raise SelectionError(
+                f"freqs: {top:g} Hz is above the Nyquist limit {nyq:g} Hz at {fps:g} fps "
+                "(a higher mode appears aliased below it; check --fps)"
+            )
+
+
 def select_peaks(
     bank: ModeBank,
     fmin: float | None = None,
@@ -198,14 +225,8 @@ def select_peaks(
     min_separation: float | None = None,
 ) -> list[Peak]:
     """Pick the modes: automatic peak picking in [fmin, fmax], or the requested frequencies/ranges."""
+    check_selection(bank.fps, fmin, fmax, count, freqs)
     nyq = bank.fps / 2
-    for name, v in (("fmin", fmin), ("fmax", fmax)):
-        if v is not None and not 0 <= v <= nyq:
-            raise ParameterError(f"{name}: {v:g} Hz is outside 0-{nyq:g} Hz (the Nyquist limit at {bank.fps:g} fps)")
-    if fmin is not None and fmax is not None and fmin >= fmax:
-        raise ParameterError(f"fmin ({fmin:g} Hz) must be below fmax ({fmax:g} Hz)")
-    if count < 1:
-        raise ParameterError(f"count: expected at least 1, got {count}")
     if freqs:
         peaks = peaks_for(bank.frequencies, bank.power, freqs, min_prominence_db, min_separation)
     else:
@@ -270,9 +291,7 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
         damping, resolved = _damping(bank, peak, phi_grid[k])
         shape = rotate_to_real(shape, bank.mask)
         shape, _ = normalize_shape(shape, bank.mask)
-        # EXR float attributes are 32-bit: keep the values the file will hold, so JSON and file agree
-        f32 = lambda v: float(np.float32(v))  # noqa: E731
-        modes.append(Mode(f32(peak.frequency), f32(damping), shape, resolved, f32(peak.power)))
+        modes.append(Mode(_f32(peak.frequency), _f32(damping), shape, resolved, _f32(peak.power)))
         log.info(
             "mode %d: %.4g Hz, damping %s%.3g, amplitude %.3g px, %+.1f dB prominence",
             k,
@@ -293,6 +312,11 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
     }
     attributes.update({f"vfxmodal/{k}": v for k, v in bank.settings.items()})
     return ModeSet(modes, plate.fps_fraction, str(plate.roi) if plate.roi else None, plate.downscale, attributes)
+
+
+def _f32(v: float) -> float:
+    """The value a 32-bit EXR float attribute will hold, so the JSON summary and the file agree."""
+    return float(np.float32(v))
 
 
 @dataclass
@@ -338,8 +362,7 @@ def extract_modes(
     memory_limit: float = DEFAULT_MEMORY_LIMIT,
 ) -> Analysis:
     """The whole analysis of a plate; see :func:`compute_mode_bank` and :func:`select_peaks`."""
-    if freqs is not None and (fmin is not None or fmax is not None):
-        raise ParameterError("give either freqs or an fmin/fmax band, not both")
+    check_selection(plate.fps, fmin, fmax, count, freqs)
     bank = compute_mode_bank(plate, mask, method, sigma, levels, scales, memory_limit)
     try:
         peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)

@@ -160,11 +160,6 @@ def peaks_for(
                 min_separation=min_separation,
             )
             continue
-        if req > freqs[-1]:
-            raise SelectionError(
-                f"freqs: {req:g} Hz is above the Nyquist limit {freqs[-1]:g} Hz of this clip "
-                "(a higher mode appears aliased below it)"
-            )
         half = max(2 * df, 0.01 * req)
         lo, hi = max(1, int(np.floor((req - half) / df))), min(len(freqs) - 1, int(np.ceil((req + half) / df)))
         k = lo + int(np.argmax(power[lo : hi + 1]))
