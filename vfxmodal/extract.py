@@ -55,6 +55,8 @@ class ModeBank:
         Grid of the filter on which mode shapes are accumulated.
     settings : dict
         Method and parameters, recorded in the mode file.
+    flow_options : dict
+        Options of the displacement estimator (to repeat the flow in a second pass).
     timings : dict
         Seconds per stage.
     """
@@ -68,6 +70,7 @@ class ModeBank:
     grid: tuple[int, int]
     shape_grid: tuple[int, int]
     settings: dict
+    flow_options: dict
     timings: dict = field(default_factory=dict)
 
     @property
@@ -80,7 +83,11 @@ class ModeBank:
         return self.fps / self.frames
 
 
-def _flow_and_filter(plate: Plate, reference: np.ndarray, method: str, sigma_px: float, flow_options: dict):
+def _flow_and_filter(plate: Plate, method: str, sigma_px: float, flow_options: dict):
+    """The displacement estimator against the plate's first frame, and its contrast-weighted filter."""
+    frames = plate.iter_luma()
+    reference = next(frames)
+    frames.close()
     flow = make_flow(method, reference, **flow_options)
     filt = ContrastFilter(flow.confidence, sigma_px)
     return flow, filt
@@ -147,13 +154,10 @@ def compute_mode_bank(
     sigma_px = sigma * max(h, w)
     log.info("%s", plate.describe())
     t_start = time.perf_counter()
-    frames = plate.iter_luma()
-    reference = next(frames)
-    frames.close()
     flow_options = {} if method == "dis" else {"levels": levels, "scales": scales}
     if method == "dis" and (levels is not None or scales is not None):
         raise ParameterError("levels/scales apply to the phase method only")
-    flow, filt = _flow_and_filter(plate, reference, method, sigma_px, flow_options)
+    flow, filt = _flow_and_filter(plate, method, sigma_px, flow_options)
     shape_grid = filt.out_shape
     t = plate.frames
     extra = 1
@@ -185,7 +189,8 @@ def compute_mode_bank(
     settings = {"method": method, "sigma": float(sigma), "sigmaPixels": float(sigma_px)}
     if method == "phase":
         settings.update(levels=flow.levels, scales=",".join(map(str, flow.scales)))
-    return ModeBank(plate, plate.fps, freqs, power, mask, volume, grid, shape_grid, settings, timings)
+        flow_options = {"levels": flow.levels, "scales": flow.scales}
+    return ModeBank(plate, plate.fps, freqs, power, mask, volume, grid, shape_grid, settings, flow_options, timings)
 
 
 def check_selection(
@@ -266,14 +271,8 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
     phi_grid = dft_at(bank.volume.reshape(bank.frames, -1), freqs, bank.fps).reshape(len(peaks), 2, -1)
     if bank.grid != bank.shape_grid:
         # second pass: accumulate just these frequencies on the filter's grid
-        frames = plate.iter_luma()
-        reference = next(frames)
-        frames.close()
         s = bank.settings
-        opts = (
-            {} if s["method"] == "dis" else {"levels": s["levels"], "scales": [int(v) for v in s["scales"].split(",")]}
-        )
-        flow, filt = _flow_and_filter(plate, reference, s["method"], s["sigmaPixels"], opts)
+        flow, filt = _flow_and_filter(plate, s["method"], s["sigmaPixels"], bank.flow_options)
         acc = SpectralAccumulator(freqs, plate.frames, plate.fps, 2 * bank.shape_grid[0] * bank.shape_grid[1])
         for _, f in _stream_fields(plate, flow, filt, "shapes (second pass)"):
             acc.add(f)
