@@ -99,3 +99,13 @@ def test_mode_file_round_trip_and_bad_files(tmp_path):
         read_modes(tmp_path / "bad.exr")
     with pytest.raises(ModeFileError, match="no such mode file"):
         read_modes(tmp_path / "none.exr")
+
+
+def test_roi_and_downscale_are_recorded_in_the_mode_file(bar, tmp_path):
+    scene, video = bar
+    out = tmp_path / "roi.exr"
+    res = run("-q", "modes", video, "--fps", 60, "--roi", "40,60,320,96", "--downscale", 2, "--count", 1, "-o", out)
+    assert res.returncode == 0, res.stderr
+    modes = read_modes(out)
+    assert modes.shape == (48, 160) and modes.roi == "40,60,320,96" and modes.downscale == 2.0
+    assert modes.modes[0].frequency == pytest.approx(2.5, abs=0.1)
