@@ -25,7 +25,3 @@ class Progress:
             eta = (self.total - self.done) / rate if rate > 0 else float("inf")
             tail = f"{now - self.start:.1f} s" if self.done >= self.total else f"eta {eta:.0f} s"
             log.info("%s: %d/%d frames (%.0f frames/s, %s)", self.label, self.done, self.total, rate, tail)
-
-    @property
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start
