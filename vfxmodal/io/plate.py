@@ -120,12 +120,11 @@ class Plate:
                 f"{self.path}: unknown plate type {ext!r}; expected a video "
                 f"({', '.join(sorted(VIDEO_EXTENSIONS))}) or an image sequence like plate.####.png"
             )
-        self.container_fps = self._container_fps
         if fps is not None:
             self.fps = float(fps)
             self.fps_source = "user"
-        elif self._container_fps:
-            self.fps = float(self._container_fps)
+        elif self.container_fps:
+            self.fps = float(self.container_fps)
             self.fps_source = "container"
             log.warning(
                 "%s: using the container frame rate %.6g fps; high-speed footage is often wrapped at a "
@@ -159,7 +158,7 @@ class Plate:
         if not ok or n <= 0 or w <= 0 or h <= 0:
             raise PlateError(f"{self.path}: the video has no decodable frames")
         self.source_width, self.source_height = w, h
-        self._container_fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else None
+        self.container_fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else None
         self._all_frames = list(range(1, n + 1))
 
     def _open_sequence(self, ext: str) -> None:
@@ -188,7 +187,7 @@ class Plate:
             )
         first = self._read_sequence_frame(self._all_frames[0])
         self.source_height, self.source_width = first.shape[:2]
-        self._container_fps = None
+        self.container_fps = None
         if ext == ".exr" or os.path.splitext(path)[1].lower() == ".exr":
             import OpenEXR
 
@@ -196,7 +195,7 @@ class Plate:
                 hdr = OpenEXR.File(seq.frame(self._all_frames[0]), header_only=True).header()
                 fr = hdr.get("framesPerSecond")
                 if fr is not None:
-                    self._container_fps = float(Fraction(fr) if not isinstance(fr, np.ndarray) else fr[0] / fr[1])
+                    self.container_fps = float(Fraction(fr) if not isinstance(fr, np.ndarray) else fr[0] / fr[1])
             except Exception:  # a header without fps is fine; the user gives --fps
                 pass
 
