@@ -177,9 +177,28 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out = os.path.join(folder, "modes.exr")
     write_modes(out, analysis.modeset)
     paths = write_report(analysis, os.path.join(folder, "report"))
+    import importlib.util
+
+    from .farm import render
+    from .shot import load_shot
+
+    scenes = importlib.util.find_spec("vfxmodal.scenes").submodule_search_locations[0]
+    graph = load_shot(
+        os.path.join(scenes, "demo.yaml"),
+        variables={"DEMO": os.path.abspath(folder)},
+        cache_dir=os.path.join(folder, "cache"),
+    )
+    rendered = render(graph)
+    if rendered.failed:
+        print(f"vfxmodal: demo frames failed: {rendered.failed_range}", file=sys.stderr)
+        return 1
     print(f"demo plate   {pattern} ({scene.frames} frames, {scene.fps:g} fps)")
     print(f"mode file    {out}")
     print(f"report       {', '.join(paths)}")
+    print(
+        f"render       {os.path.join(folder, 'render', 'demo.####.exr')} ({len(rendered.written)} frames of "
+        "scenes/demo.yaml: pulled, released, tapped)"
+    )
     print("known mode    recovered          error")
     from .modes import mac
 
@@ -193,13 +212,98 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load(args: argparse.Namespace, variables: dict | None = None):
+    from .shot import load_shot
+
+    return load_shot(args.shot, variables=variables, sets=args.set, cache_dir=args.cache)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from .farm import render
+    from .shot import parse_frames
+
+    graph = _load(args)
+    frames = None
+    if args.frames:
+        try:
+            frames = parse_frames(args.frames)
+        except ParameterError as exc:
+            raise ParameterError(f"--frames: {exc}") from None
+    result = render(graph, frames, skip_existing=args.skip_existing)
+    if result.failed:
+        print(
+            f"vfxmodal: {len(result.failed)} frame(s) failed: {result.failed_range}; re-run with "
+            f"--frames {result.failed_range}",
+            file=sys.stderr,
+        )
+        return 1
+    log.info("rendered %d file(s), skipped %d frame(s)", len(result.written), len(result.skipped))
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    graph = _load(args)
+    print(f"{args.shot}: valid: shot {graph.shot.name}, {len(graph.shot.frames)} frames, {len(graph.nodes)} nodes")
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    import fileseq
+
+    graph = _load(args)
+    shot = graph.shot
+    print(f"shot     {shot.name}  ({shot.path})")
+    print(f"frames   {fileseq.FrameSet(shot.frames)}  ({len(shot.frames)} frames at {shot.fps:g} fps)")
+    for name in graph.outputs():
+        node = graph.nodes[name]
+        print(f"output   {name}: {node.params.get('path')}")
+    print(f"cache    {graph.cache_dir}")
+    first = shot.frames[0]
+    for name, node in graph.nodes.items():
+        state = "" if node.enabled else "  (disabled)"
+        if node.type.persist:
+            state += "  cached" if graph.cached(name) else "  not cached"
+        scope = f"frame {first}" if graph._depends_on_frame(name) else "shot"
+        print(f"node     {name:<12} {node.type.op:<12} {graph.hash(name, first)[:16]}  [{scope}]{state}")
+    return 0
+
+
+def cmd_nodes(args: argparse.Namespace) -> int:
+    from .graph import ENABLED, REQUIRED, available_ops, load_op
+
+    for op in sorted(available_ops()):
+        t = load_op(op)
+        print(f"{op}  (-> {t.output}{', per frame' if t.per_frame else ''}{', cached on disk' if t.persist else ''})")
+        print(f"    {t.doc}")
+        for name, inp in t.inputs.items():
+            extra = ", optional" if inp.optional else ""
+            extra += ", several" if inp.many else ""
+            print(f"    input  {name} ({inp.kind}{extra}): {inp.doc}")
+        for name, p in {**t.params, "enabled": ENABLED}.items():
+            default = "required" if p.default is REQUIRED else f"default {p.default!r}"
+            units = f" [{p.units}]" if p.units else ""
+            key = ", keyframeable" if p.keyframe else ""
+            choices = f" ({'|'.join(p.choices)})" if p.choices else ""
+            print(f"    param  {name}: {p.type}{choices}{units}, {default}{key} - {p.doc}")
+        print()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _setup_logging(args.quiet)
     np.seterr(all="ignore")
     try:
-        return {"modes": cmd_modes, "demo": cmd_demo}[args.command](args)
+        commands = {
+            "modes": cmd_modes,
+            "demo": cmd_demo,
+            "render": cmd_render,
+            "validate": cmd_validate,
+            "info": cmd_info,
+            "nodes": cmd_nodes,
+        }
+        return commands[args.command](args)
     except VfxmodalError as exc:
         print(f"vfxmodal: error: {exc}", file=sys.stderr)
         return exc.exit_code

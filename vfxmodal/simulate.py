@@ -7,6 +7,9 @@ simulation is stable and exact at any frame rate.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
 import numpy as np
 import scipy.linalg
 
@@ -81,3 +84,119 @@ def simulate(
         out[n] = y
         y = np.einsum("kij,kj->ki", a, y) + b * f[:, None]
     return out
+
+
+# --- forces and direct manipulation (paper §4.5) ----------------------------------------------
+
+
+@dataclass
+class ForceSource:
+    """One interaction on the object, in plate pixels and shot frames.
+
+    kind ``force``: a force at ``point`` along ``direction`` with a (keyframed) ``strength``
+    (px/s² per unit modal mass: a mode with |φ(p)| = 1 px deflects strength/ω² px statically).
+    kind ``impulse``: at each frame of ``at``, a velocity kick of ``strength`` px/s along the direction.
+    kind ``pull``: from ``at[0]`` until ``release`` the state is set so that ``point`` is displaced by
+    ``strength`` px along the direction (``maximize: displacement``, Eq. 15–16) or moves at
+    ``strength`` px/s (``maximize: velocity``, Eq. 17); after ``release`` the object rings freely.
+    """
+
+    kind: str
+    point: Callable[[float], np.ndarray]
+    direction: Callable[[float], np.ndarray]
+    strength: Callable[[float], float]
+    at: list[int] = field(default_factory=list)
+    release: int | None = None
+    maximize: str = "displacement"
+
+
+@dataclass
+class Trajectory:
+    """Simulated modal state at every shot frame.
+
+    Attributes
+    ----------
+    frames : list of int
+    state : ndarray, shape (T, K, 2)
+        Modal displacement ϱ and velocity ϱ̇ per frame and mode.
+    omega : ndarray, shape (K,)
+        Undamped natural angular frequencies (rad/s).
+    """
+
+    frames: list[int]
+    state: np.ndarray
+    omega: np.ndarray
+
+    def q(self, frame: int) -> np.ndarray:
+        """Complex modal coordinates q = ϱ − iϱ̇/ω at a shot frame (paper §4.4)."""
+        try:
+            n = self.frames.index(frame)
+        except ValueError:
+            raise ValueError(f"frame {frame} was not simulated") from None
+        s = self.state[n]
+        return s[:, 0] - 1j * s[:, 1] / self.omega
+
+
+def run(
+    frequencies: np.ndarray,
+    dampings: np.ndarray,
+    shape_at: Callable[[np.ndarray], np.ndarray],
+    sources: list[ForceSource],
+    frames: list[int],
+    h: float,
+    masses: np.ndarray | None = None,
+) -> Trajectory:
+    """Simulate the modes under the sources over consecutive shot frames.
+
+    Parameters
+    ----------
+    frequencies, dampings : ndarray, shape (K,)
+        Damped natural frequencies (Hz, as measured) and damping ratios.
+    shape_at : callable
+        ``shape_at(point)`` → complex (K, 2): the mode shapes at a point (x, y) in px.
+    sources : list of ForceSource
+    frames : list of int
+        Shot frames, one step of ``h`` seconds apart.
+    h : float
+        Simulated seconds per frame (time scale / playback fps).
+    masses : ndarray, shape (K,), optional
+    """
+    k = len(frequencies)
+    masses = np.ones(k) if masses is None else np.asarray(masses, float)
+    dampings = np.clip(np.asarray(dampings, float), 0.0, 0.999)
+    f_undamped = np.asarray(frequencies, float) / np.sqrt(1 - dampings**2)
+    omega = 2 * np.pi * f_undamped
+    mats = [step_matrices(f_undamped[i], dampings[i], h, masses[i]) for i in range(k)]
+    a = np.stack([m[0] for m in mats])
+    b = np.stack([m[1] for m in mats])
+    y = np.zeros((k, 2))
+    out = np.empty((len(frames), k, 2))
+    for n, frame in enumerate(frames):
+        force = np.zeros(k)
+        for src in sources:
+            d = np.asarray(src.direction(frame), float)
+            norm = np.hypot(*d)
+            if norm == 0:
+                continue
+            c = shape_at(np.asarray(src.point(frame), float)) @ (d / norm)  # dᵀφᵢ(p), complex (K,)
+            s = float(src.strength(frame))
+            if src.kind == "force":
+                force += s * c.real
+            elif src.kind == "impulse" and frame in src.at:
+                y[:, 1] += s * c.real / masses
+            elif src.kind == "pull" and src.at and src.at[0] <= frame and (src.release is None or frame < src.release):
+                y = _pulled_state(c, s, omega, src.maximize)
+        out[n] = y
+        y = np.einsum("kij,kj->ki", a, y) + b * force[:, None]
+    return Trajectory(list(frames), out, omega)
+
+
+def _pulled_state(c: np.ndarray, amount: float, omega: np.ndarray, maximize: str) -> np.ndarray:
+    """State that moves the point by ``amount`` px (or px/s) along d, phases set by Eq. 16/17."""
+    if maximize == "velocity":
+        beta = amount / max(float(np.sum(omega * np.abs(c) ** 2)), 1e-30)
+        q = -1j * beta * np.conj(c)  # Arg(q) = −Arg(dᵀφ) − π/2 in the paper's sign convention for q
+    else:
+        beta = amount / max(float(np.sum(np.abs(c) ** 2)), 1e-30)
+        q = beta * np.conj(c)  # Arg(q) = −Arg(dᵀφ): maximum displacement
+    return np.stack([q.real, -omega * q.imag], axis=1)

@@ -1,0 +1,64 @@
+"""simulate: one damped oscillator per mode, integrated exactly (Eq. 5), driven by force tracks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph import Input, NodeType, Param
+from vfxmodal.render import ModalBasis
+from vfxmodal.simulate import run
+
+
+def per_mode(value, count: int, name: str) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, float))
+    if arr.size == 1:
+        return np.full(count, float(arr[0]))
+    if arr.size != count:
+        raise ParameterError(f"{name}: expected one value or {count} (one per mode), got {arr.size}")
+    return arr
+
+
+class Simulate(NodeType):
+    op = "simulate"
+    doc = (
+        "Modal dynamics over the shot's frames with the exact discrete solution of Eq. 5 (stable at any "
+        "frame rate). time_scale is simulated seconds per second of playback: 24/1000 plays a 1000 fps "
+        "capture in slow motion at 24 fps."
+    )
+    inputs = {"modes": Input("modes", "the modal basis"), "forces": Input("forces", "force tracks", True, True)}
+    params = {
+        "time_scale": Param("float", 1.0, "simulated time per playback time"),
+        "mass": Param("floats", 1.0, "modal mass: one value or one per mode"),
+        "damping": Param("floats", None, "damping ratio override: one value or one per mode (default: the file's)"),
+    }
+    output = "state"
+
+    def compute(self, ctx):
+        modeset = ctx.input("modes")
+        k = len(modeset.modes)
+        scale = ctx.value("time_scale")
+        if not scale > 0:
+            raise ParameterError(f"time_scale: expected a positive number, got {scale}")
+        damp = ctx.value("damping")
+        dampings = per_mode(damp, k, "damping") if damp is not None else np.array([m.damping for m in modeset.modes])
+        basis = ModalBasis(modeset)
+        x0, y0 = (int(v) for v in modeset.roi.split(",")[:2]) if modeset.roi else (0, 0)
+        ds = modeset.downscale
+
+        def shape_at(p):  # plate pixels → the mode file's grid
+            return basis.at((p[0] - x0) / ds, (p[1] - y0) / ds) * ds
+
+        frames = list(range(ctx.shot.frames[0], ctx.shot.frames[-1] + 1))
+        return run(
+            basis.frequencies,
+            dampings,
+            shape_at,
+            ctx.input("forces"),
+            frames,
+            scale / ctx.shot.fps,
+            per_mode(ctx.value("mass"), k, "mass"),
+        )
+
+
+NODE = Simulate

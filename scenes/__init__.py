@@ -1,0 +1,1 @@
+"""Example shot files (see README.md here); `vfxmodal demo` renders demo.yaml."""

@@ -1,0 +1,108 @@
+"""Rendering a shot's frames: one progress line per frame, parallel EXR writes, failures collected.
+
+A render is idempotent and chunkable (``frames`` may be any subset of the shot): every frame is
+written atomically, frames already on disk can be skipped, and a failed frame does not stop the
+others; the failed frames come back as a re-runnable frame range.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import fileseq
+
+from .errors import ParameterError, VfxmodalError
+from .graph import Graph
+
+log = logging.getLogger("vfxmodal")
+
+
+@dataclass
+class RenderResult:
+    written: list[str] = field(default_factory=list)
+    skipped: list[int] = field(default_factory=list)
+    failed: dict[int, str] = field(default_factory=dict)
+
+    @property
+    def failed_range(self) -> str:
+        """The failed frames as a frame range (``1005-1007,1010``) to pass to ``--frames``."""
+        return str(fileseq.FrameSet(sorted(self.failed))) if self.failed else ""
+
+
+def render(
+    graph: Graph, frames: list[int] | None = None, skip_existing: bool = False, workers: int = 2
+) -> RenderResult:
+    """Evaluate every writer of the shot at each frame and write the files.
+
+    Parameters
+    ----------
+    graph : Graph
+    frames : list of int, optional
+        Frames to render (default: the shot's); must lie within the shot's range.
+    skip_existing : bool
+        Leave frames whose files all exist (complete, since writes are atomic).
+    workers : int
+        Frames written in parallel while the next ones are computed.
+    """
+    shot = graph.shot
+    frames = shot.frames if frames is None else frames
+    outside = [f for f in frames if not shot.frames[0] <= f <= shot.frames[-1]]
+    if outside:
+        raise ParameterError(
+            f"--frames: {fileseq.FrameSet(outside)} outside the shot's frames {shot.frames[0]}-{shot.frames[-1]}"
+        )
+    outputs = graph.outputs()
+    if not outputs:
+        raise ParameterError(f"{shot.path}: the shot has no enabled write node; nothing to render")
+    # the analysis and the simulation once, up front: an error there is an error of every frame
+    for name in graph.shot_level():
+        graph.evaluate(name, frames[0])
+    result = RenderResult()
+    pending: deque = deque()
+    total = len(frames)
+
+    def finish(item) -> None:
+        frame, index, futures, start = item
+        paths = []
+        try:
+            for fut in futures:
+                paths.append(fut.result())
+        except (OSError, VfxmodalError) as exc:
+            result.failed[frame] = f"writing failed: {exc}"
+            log.error("frame %d (%d/%d): FAILED: writing: %s", frame, index, total, exc)
+            return
+        result.written += paths
+        log.info(
+            "frame %d (%d/%d): wrote %s (%.2f s)", frame, index, total, ", ".join(paths), time.perf_counter() - start
+        )
+
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        for index, frame in enumerate(frames, 1):
+            start = time.perf_counter()
+            todo = []
+            for name in outputs:
+                node = graph.nodes[name]
+                path = node.type.output_path(node.params, frame)
+                if not (skip_existing and path and os.path.exists(path)):
+                    todo.append(name)
+            if not todo:
+                result.skipped.append(frame)
+                log.info("frame %d (%d/%d): exists, skipped", frame, index, total)
+                continue
+            try:
+                jobs = [graph.evaluate(name, frame) for name in todo]
+            except VfxmodalError as exc:
+                result.failed[frame] = str(exc)
+                log.error("frame %d (%d/%d): FAILED: %s", frame, index, total, exc)
+                continue
+            pending.append((frame, index, [pool.submit(job.run) for job in jobs], start))
+            while len(pending) > 2 * max(1, workers):
+                finish(pending.popleft())
+        while pending:
+            finish(pending.popleft())
+    return result

@@ -1,0 +1,289 @@
+"""Shot files: YAML that wires nodes into a graph.
+
+::
+
+    vfxmodal: 1                 # schema version
+    shot: demo
+    frames: 1001-1120           # fileseq syntax: 1001-1100, 1001-1100x2, 1001,1005,1010-1020
+    fps: 24                     # playback rate of the render
+    nodes:
+      poke:
+        op: force_track
+        params: {kind: impulse, point: [400, 135], direction: [0, 1], strength: 5, at: 1010}
+      sim:
+        op: simulate
+        inputs: {modes: modes, forces: [poke]}
+
+``${VAR}`` in any string is replaced from the given variables, then the environment;
+``--set node.param=value`` overrides a parameter (the value is read as YAML). Relative paths are
+resolved against the shot file's folder. Every problem (unknown op or parameter, wrong type,
+missing or cyclic inputs, bad frame range) is collected and reported at once, each naming the node,
+the parameter and the YAML line, before any work starts.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import fileseq
+import yaml
+
+from .errors import ParameterError, VfxmodalError
+from .graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op
+
+SCHEMA = 1
+_VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
+
+
+class ShotError(VfxmodalError):
+    """A shot file with problems; ``problems`` lists them, one line each."""
+
+    def __init__(self, path: str, problems: list[str]) -> None:
+        self.problems = problems
+        super().__init__("\n".join(problems) if problems else f"{path}: invalid shot file")
+
+
+def default_cache_dir() -> Path:
+    root = os.environ.get("VFXMODAL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "vfxmodal"
+    )
+    return Path(root)
+
+
+def parse_frames(text: Any) -> list[int]:
+    """Frames from ``1001-1100``, ``1001-1100x2`` or ``1001,1005,1010-1020`` (fileseq syntax)."""
+    try:
+        frames = list(fileseq.FrameSet(str(text).replace(" ", "")))
+    except Exception:
+        frames = []
+    if not frames:
+        raise ParameterError(f"expected a frame range like 1001-1100, got {text!r}")
+    return frames
+
+
+class _Loader:
+    """YAML → Python values, keeping the line of every mapping key and scalar."""
+
+    def __init__(self, name: str, variables: dict[str, str], problems: list[str]) -> None:
+        self.name, self.variables, self.problems = name, variables, problems
+        self.lines: dict[tuple, int] = {}
+
+    def build(self, node: yaml.Node, path: tuple = ()) -> Any:
+        self.lines[path] = node.start_mark.line + 1
+        if isinstance(node, yaml.MappingNode):
+            out = {}
+            for k, v in node.value:
+                key = k.value
+                self.lines[path + (key,)] = k.start_mark.line + 1
+                out[key] = self.build(v, path + (key,))
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            return [self.build(v, path + (i,)) for i, v in enumerate(node.value)]
+        value = yaml.constructor.SafeConstructor().construct_object(node, deep=True)
+        if isinstance(value, str):
+            value = self.substitute(value, node.start_mark.line + 1)
+        return value
+
+    def substitute(self, text: str, line: int) -> str:
+        def repl(m: re.Match) -> str:
+            var = m.group(1)
+            if var in self.variables:
+                return str(self.variables[var])
+            if var in os.environ:
+                return os.environ[var]
+            self.problems.append(f"${{{var}}} is not set (give it in the environment) ({self.name} line {line})")
+            return m.group(0)
+
+        return _VAR.sub(repl, text)
+
+
+def load_shot(
+    path: str | os.PathLike,
+    variables: dict[str, str] | None = None,
+    sets: list[str] | None = None,
+    cache_dir: str | os.PathLike | None = None,
+) -> Graph:
+    """Read, validate and build the graph of a shot file; raises ShotError listing every problem."""
+    path = Path(path)
+    name = path.name
+    if not path.exists():
+        raise ShotError(str(path), [f"{path}: no such shot file"])
+    problems: list[str] = []
+    try:
+        tree = yaml.compose(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" ({name} line {mark.line + 1})" if mark else ""
+        raise ShotError(str(path), [f"{path}: not valid YAML: {getattr(exc, 'problem', exc)}{where}"]) from None
+    if tree is None or not isinstance(tree, yaml.MappingNode):
+        raise ShotError(str(path), [f"{path}: expected a mapping with vfxmodal, shot, frames, fps and nodes"])
+    loader = _Loader(name, dict(variables or {}), problems)
+    doc = loader.build(tree)
+    lines = loader.lines
+
+    def at(*keys: Any) -> str:
+        for n in range(len(keys), -1, -1):
+            if keys[:n] in lines:
+                return f"({name} line {lines[keys[:n]]})"
+        return f"({name})"
+
+    for key in set(doc) - {"vfxmodal", "shot", "frames", "fps", "nodes"}:
+        problems.append(f"unknown top-level key {key!r}; expected vfxmodal, shot, frames, fps, nodes {at(key)}")
+    if doc.get("vfxmodal") != SCHEMA:
+        problems.append(f"vfxmodal: expected schema version {SCHEMA}, got {doc.get('vfxmodal')!r} {at('vfxmodal')}")
+    shot_name = doc.get("shot")
+    if not isinstance(shot_name, str) or not shot_name:
+        problems.append(f"shot: expected a shot name, got {shot_name!r} {at('shot')}")
+    frames: list[int] = []
+    try:
+        frames = parse_frames(doc.get("frames"))
+    except ParameterError as exc:
+        problems.append(f"frames: {exc} {at('frames')}")
+    fps = doc.get("fps")
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not fps > 0:
+        problems.append(f"fps: expected a positive frame rate, got {fps!r} {at('fps')}")
+        fps = 24.0
+    specs = doc.get("nodes")
+    if not isinstance(specs, dict) or not specs:
+        problems.append(f"nodes: expected a mapping of node names to nodes {at('nodes')}")
+        specs = {}
+
+    # --set overrides
+    for item in sets or []:
+        m = re.fullmatch(r"([A-Za-z0-9_]+)\.([A-Za-z0-9_]+)=(.*)", item)
+        if not m:
+            problems.append(f"--set {item!r}: expected node.param=value")
+            continue
+        node_name, param, raw = m.groups()
+        if node_name not in specs or not isinstance(specs[node_name], dict):
+            problems.append(f"--set {item!r}: no node {node_name!r} in {name}")
+            continue
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError:
+            value = raw
+        target = specs[node_name] if param == "enabled" else specs[node_name].setdefault("params", {})
+        target[param] = loader.substitute(value, 0) if isinstance(value, str) else value
+
+    shot = Shot(shot_name or "", frames, float(fps), path.resolve().parent, path.resolve())
+    instances: dict[str, NodeInstance] = {}
+    for node_name, spec in specs.items():
+        inst = _build_node(node_name, spec, shot, at, problems)
+        if inst is not None:
+            instances[node_name] = inst
+    _check_inputs(instances, specs, at, problems)
+    if not problems:
+        _check_cycles(instances, at, problems)
+    if problems:
+        raise ShotError(str(path), problems)
+    return Graph(shot, instances, Path(cache_dir) if cache_dir else default_cache_dir())
+
+
+def _build_node(name: str, spec: Any, shot: Shot, at, problems: list[str]) -> NodeInstance | None:
+    if not isinstance(spec, dict) or "op" not in spec:
+        problems.append(f"{name}: expected a mapping with an 'op' {at('nodes', name)}")
+        return None
+    for key in set(spec) - {"op", "inputs", "params", "enabled"}:
+        problems.append(f"{name}: unknown key {key!r}; expected op, inputs, params, enabled {at('nodes', name, key)}")
+    try:
+        ntype = load_op(str(spec["op"]))
+    except GraphError as exc:
+        problems.append(f"{name}: {exc} {at('nodes', name, 'op')}")
+        return None
+    raw = spec.get("params") or {}
+    if not isinstance(raw, dict):
+        problems.append(f"{name}.params: expected a mapping {at('nodes', name, 'params')}")
+        raw = {}
+    params: dict[str, Any] = {}
+    for key, value in raw.items():
+        where = at("nodes", name, "params", key)
+        if key not in ntype.params:
+            problems.append(
+                f"{name}.{key}: unknown parameter of {ntype.op}; expected one of {', '.join(ntype.params)} {where}"
+            )
+            continue
+        decl = ntype.params[key]
+        try:
+            v = decl.coerce(value)
+        except ParameterError as exc:
+            problems.append(f"{name}.{key}: {exc} {where}")
+            continue
+        if decl.type == "path" and isinstance(v, str) and not os.path.isabs(v):
+            v = str(shot.folder / v)
+        params[key] = v
+    for key, decl in ntype.params.items():
+        if key not in params:
+            if decl.default is REQUIRED:
+                problems.append(f"{name}.{key}: required parameter of {ntype.op} is missing {at('nodes', name)}")
+            else:
+                params[key] = decl.default
+    enabled = spec.get("enabled", True)
+    try:
+        enabled = ENABLED.coerce(enabled)
+    except ParameterError as exc:
+        problems.append(f"{name}.enabled: {exc} {at('nodes', name, 'enabled')}")
+        enabled = True
+    ups = spec.get("inputs") or {}
+    inputs: dict[str, list[str]] = {}
+    if not isinstance(ups, dict):
+        problems.append(f"{name}.inputs: expected a mapping of input names to node names {at('nodes', name, 'inputs')}")
+        ups = {}
+    for key, value in ups.items():
+        inputs[key] = value if isinstance(value, list) else [value]
+    return NodeInstance(name, ntype, params, inputs, enabled)
+
+
+def _check_inputs(instances: dict[str, NodeInstance], specs: dict, at, problems: list[str]) -> None:
+    for name, inst in instances.items():
+        decl = inst.type.inputs
+        for key, ups in inst.inputs.items():
+            where = at("nodes", name, "inputs", key)
+            if key not in decl:
+                expected = ", ".join(decl) or "none"
+                problems.append(
+                    f"{name}.inputs.{key}: {inst.type.op} has no input {key!r} (inputs: {expected}) {where}"
+                )
+                continue
+            if len(ups) > 1 and not decl[key].many:
+                problems.append(f"{name}.inputs.{key}: takes one node, got {len(ups)} {where}")
+            for up in ups:
+                if not isinstance(up, str) or up not in specs:
+                    problems.append(f"{name}.inputs.{key}: no node named {up!r} in the shot {where}")
+                elif up in instances and instances[up].type.output != decl[key].kind:
+                    problems.append(
+                        f"{name}.inputs.{key}: expects {decl[key].kind}, but {up} ({instances[up].type.op}) "
+                        f"gives {instances[up].type.output} {where}"
+                    )
+        for key, d in decl.items():
+            if not d.optional and not inst.inputs.get(key):
+                problems.append(f"{name}.inputs.{key}: required input ({d.kind}) is not connected {at('nodes', name)}")
+        if not inst.enabled and (not decl or not inst.inputs.get(next(iter(decl)))):
+            problems.append(
+                f"{name}.enabled: a disabled node passes its first input through, but it has none {at('nodes', name)}"
+            )
+
+
+def _check_cycles(instances: dict[str, NodeInstance], at, problems: list[str]) -> None:
+    state: dict[str, int] = {}
+
+    def visit(n: str, trail: list[str]) -> bool:
+        if state.get(n) == 1:
+            cycle = trail[trail.index(n) :] + [n]
+            problems.append(f"{n}: inputs form a cycle: {' -> '.join(cycle)} {at('nodes', n)}")
+            return True
+        if state.get(n) == 2:
+            return False
+        state[n] = 1
+        for ups in instances[n].inputs.values():
+            for u in ups:
+                if u in instances and visit(u, trail + [n]):
+                    return True
+        state[n] = 2
+        return False
+
+    for n in instances:
+        if visit(n, []):
+            return
