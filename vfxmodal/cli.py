@@ -99,10 +99,31 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser(
         "demo",
-        help="write the built-in synthetic plate and extract its modes",
-        description="Render a synthetic ringing bar with known modes, then analyse it.",
+        help="write the built-in plate, extract its modes and render scenes/demo.yaml",
+        description="Render a synthetic ringing bar with known modes, analyse it, and render the demo shot "
+        "(the bar pulled, released and tapped).",
     )
     d.add_argument("dir", nargs="?", default="vfxmodal-demo", help="output folder (default ./vfxmodal-demo)")
+
+    def shot_parser(name: str, text: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=text, description=text)
+        p.add_argument("shot", help="shot file (YAML)")
+        p.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="NODE.PARAM=VALUE",
+            help="override a parameter (repeatable; the value is read as YAML)",
+        )
+        p.add_argument("--cache", help="on-disk cache folder for the analysis (default ~/.cache/vfxmodal)")
+        return p
+
+    r = shot_parser("render", "render a shot's frames to EXR")
+    r.add_argument("--frames", help="frames to render, e.g. 1001-1050 (default: the shot's)")
+    r.add_argument("--skip-existing", action="store_true", help="leave frames already written")
+    shot_parser("validate", "check a shot file and report every problem")
+    shot_parser("info", "frames, outputs, node hashes and what is cached")
+    sub.add_parser("nodes", help="every node type and its parameters", description="List every node type.")
     return parser
 
 
@@ -307,6 +328,9 @@ def main(argv: list[str] | None = None) -> int:
     except VfxmodalError as exc:
         print(f"vfxmodal: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except BrokenPipeError:  # e.g. `vfxmodal nodes | head`
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("vfxmodal: interrupted", file=sys.stderr)
         return 130

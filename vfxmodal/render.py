@@ -182,7 +182,14 @@ def inpaint(
     if method not in flags:
         raise ParameterError(f"method: expected telea, ns or clean, got {method!r}")
     mask = holes.astype(np.uint8)
-    out = np.empty_like(rgba)
+    out = rgba.copy()
+    known = ~holes
     for c in range(rgba.shape[2]):
-        out[:, :, c] = cv2.inpaint(np.ascontiguousarray(rgba[:, :, c]), mask, radius, flags[method])
+        # OpenCV's Telea gives garbage on float32 planes, so fill a 16-bit encoding of each channel's range
+        plane = rgba[:, :, c]
+        lo, hi = (float(plane[known].min()), float(plane[known].max())) if known.any() else (0.0, 1.0)
+        scale = 65535.0 / (hi - lo) if hi > lo else 0.0
+        enc = np.clip(np.rint((plane - lo) * scale), 0, 65535).astype(np.uint16)
+        filled = cv2.inpaint(enc, mask, radius, flags[method]).astype(np.float32)
+        out[:, :, c][holes] = (filled[holes] / scale + lo) if scale else lo
     return out
