@@ -8,6 +8,7 @@ pixels nothing lands on are holes (disocclusions), to be inpainted.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import cv2
@@ -125,45 +126,53 @@ def forward_warp(image: np.ndarray, d: np.ndarray, still: float = 1e-3) -> tuple
     -----
     Each moving source pixel covers the (up to) four target pixels around its landing point, so a
     stretched region leaves no cracks. Among the sources covering a target the largest |D| wins
-    (ties: the later source in raster order), so the result is deterministic. The colour is then
+    (to 1/1024 px; ties: the later source in raster order), so the result is deterministic. The colour is then
     sampled at target − D(winner) with bilinear interpolation, which keeps sub-pixel motion smooth.
     """
     h, w = d.shape[:2]
-    mag = np.hypot(d[..., 0], d[..., 1]).reshape(-1)
+    dx, dy = d[..., 0].reshape(-1), d[..., 1].reshape(-1)
+    mag = np.hypot(dx, dy)
     moving = np.flatnonzero(mag >= still)
-    # start: still pixels show themselves, pixels that moved away are holes until something lands
-    winner = np.arange(h * w)
+    # still pixels show themselves; a pixel that moved away is a hole until something lands on it
+    winner = np.arange(h * w, dtype=np.int64)
     winner[moving] = -1
     if moving.size:
-        sx = (moving % w).astype(np.float32) + d[..., 0].reshape(-1)[moving]
-        sy = (moving // w).astype(np.float32) + d[..., 1].reshape(-1)[moving]
-        x0, y0 = np.floor(sx).astype(np.int64), np.floor(sy).astype(np.int64)
-        tgt, src = [], []
-        for dx in (0, 1):
-            for dy in (0, 1):
-                tx, ty = x0 + dx, y0 + dy
-                ok = (tx >= 0) & (tx < w) & (ty >= 0) & (ty < h)
-                tgt.append((ty * w + tx)[ok])
-                src.append(moving[ok])
-        tgt, src = np.concatenate(tgt), np.concatenate(src)
-        prio = mag[src]
-        # a still pixel keeps its own place against movers only if it is not covered
-        order = np.lexsort((src, prio, tgt))
-        tgt, src = tgt[order], src[order]
-        last = np.r_[np.flatnonzero(np.diff(tgt)), tgt.size - 1]
-        winner[tgt[last]] = src[last]
+        sx = (moving % w).astype(np.float32) + dx[moving]
+        sy = (moving // w).astype(np.float32) + dy[moving]
+        x0, y0 = np.floor(sx).astype(np.int32), np.floor(sy).astype(np.int32)
+        # z-test in one pass: the key packs |D| (1/1024 px steps) above the source index, so the
+        # largest key per target is the source that moves most (ties: the later source)
+        key = (np.minimum(mag[moving] * 1024, 2**30).astype(np.int64) + 1) << 32 | moving
+        best = np.full(h * w + 1, -1, np.int64)  # the last slot collects splats that leave the frame
+        trash = h * w
+        base = y0 * w + x0
+        inx = ((x0 >= 0) & (x0 < w), (x0 >= -1) & (x0 < w - 1))
+        iny = ((y0 >= 0) & (y0 < h), (y0 >= -1) & (y0 < h - 1))
+        for ox in (0, 1):
+            for oy in (0, 1):
+                np.maximum.at(best, np.where(inx[ox] & iny[oy], base + (oy * w + ox), trash), key)
+        best = best[:trash]
+        covered = best >= 0
+        winner[covered] = best[covered] & 0xFFFFFFFF
     holes = winner < 0
     win = np.where(holes, 0, winner)
     fwd = d.reshape(-1, 2)[win]
     fwd[holes.reshape(-1)] = 0
     fwd = fwd.reshape(h, w, 2)
-    gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    gx, gy = _grid(h, w)
     out = cv2.remap(image, gx - fwd[..., 0], gy - fwd[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     if out.ndim == 2:
         out = out[:, :, None]
     holes = holes.reshape(h, w)
     out[holes] = 0
     return out, fwd, holes
+
+
+@functools.lru_cache(maxsize=4)
+def _grid(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    gx.flags.writeable = gy.flags.writeable = False
+    return gx, gy
 
 
 def inpaint(
