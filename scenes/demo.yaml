@@ -17,7 +17,7 @@ nodes:
       kind: pull
       point: [420, 135]            # near the free tip, plate pixels (y down)
       direction: [0, 1]            # down
-      strength: {keys: [[1001, 0], [1020, 6, smooth]]}   # ease the tip 6 px down over 20 frames
+      strength: {keys: [[1001, 0, bezier, 0], [1020, 6, bezier, 0]]}   # ease the tip 6 px down over 20 frames
       at: 1001
       release: 1020
   tap:

@@ -1,6 +1,7 @@
 # The 64 Hz tuning fork (MIT-licensed footage, 1000 fps capture) plucked and ringing in slow motion.
-# FOOTAGE is the folder holding tuningfork_64hz_1000fps.mp4 (e.g. ../shared/data/real):
-#   FOOTAGE=/path/to/clips vfxmodal render scenes/fork_pluck.yaml --cache /tmp/vfxcache
+# FOOTAGE is the folder holding tuningfork_64hz_1000fps.mp4 (e.g. ../shared/data/real), OUT an
+# absolute folder for the frames:
+#   FOOTAGE=/path/to/clips OUT=$PWD/renders vfxmodal render scenes/fork_pluck.yaml
 # The analysis (read -> flow -> mode_bank -> selector) is cached on disk; change the pluck and
 # render again without redoing it.
 vfxmodal: 1
@@ -44,4 +45,4 @@ nodes:
   out:
     op: write
     inputs: {image: fill}
-    params: {path: "render/fork_pluck.####.exr"}
+    params: {path: "${OUT}/fork_pluck.####.exr"}

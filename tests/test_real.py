@@ -4,6 +4,8 @@ Clips are trimmed to 1000 frames and cropped to the forks' tines to keep the sui
 full-length runs are in benchmarks/.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -59,3 +61,19 @@ def test_guitar_strings_each_mode_on_its_string(real_dir):
     e_rows, a_rows = (38, 52), (54, 64)
     assert string_energy(e.shape, e_rows) > 1.5 * string_energy(e.shape, a_rows)
     assert string_energy(a.shape, a_rows) > 1.5 * string_energy(a.shape, e_rows)
+
+
+def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir, tmp_path):
+    """scenes/fork_pluck.yaml end to end on the real clip: the left tine is pulled left, the right moves right."""
+    import OpenEXR
+
+    from vfxmodal.farm import render
+    from vfxmodal.shot import load_shot
+
+    scene = Path(__file__).resolve().parents[1] / "scenes" / "fork_pluck.yaml"
+    graph = load_shot(scene, variables={"FOOTAGE": str(real_dir), "OUT": str(tmp_path)}, cache_dir=tmp_path / "c")
+    result = render(graph, frames=list(range(1001, 1012)))
+    assert not result.failed and len(result.written) == 11
+    u = OpenEXR.File(str(tmp_path / "fork_pluck.1011.exr"), separate_channels=True).channels()["forward.u"].pixels
+    left, right = u[60:300, 298:318].mean(), u[60:300, 348:372].mean()
+    assert left < -1.0 and right > 1.0, (left, right)  # 4 px pull on the left tine, the right answers

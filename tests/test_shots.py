@@ -40,7 +40,7 @@ nodes:
 
 @pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.yaml")))
 def test_every_scene_validates(scene, tmp_path):
-    graph = load_shot(SCENES / scene, variables={"DEMO": str(tmp_path), "FOOTAGE": str(tmp_path)})
+    graph = load_shot(SCENES / scene, variables={"DEMO": str(tmp_path), "FOOTAGE": str(tmp_path), "OUT": str(tmp_path)})
     assert graph.outputs() and graph.shot.frames
 
 
