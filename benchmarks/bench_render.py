@@ -58,14 +58,16 @@ def main() -> None:
         modeset = ModeSet(shapes(k, rng), fps=24)
         basis = ModalBasis(modeset)
         qs = [(rng.standard_normal(k) + 1j * rng.standard_normal(k)) * 0.5 for _ in range(FRAMES)]
-        basis.displacement(qs[0])
-        t0 = time.perf_counter()
-        ds = [basis.displacement(q) for q in qs]
-        t1 = time.perf_counter()
-        for d in ds:
+        forward_warp(rest, basis.displacement(qs[0]))  # warm-up (compiled kernels load)
+        synth = warp = 0.0
+        for q in qs:  # frame by frame, as a render does
+            t0 = time.perf_counter()
+            d = basis.displacement(q)
+            t1 = time.perf_counter()
             forward_warp(rest, d)
-        t2 = time.perf_counter()
-        synth, warp = (t1 - t0) / FRAMES, (t2 - t1) / FRAMES
+            synth += t1 - t0
+            warp += time.perf_counter() - t1
+        synth, warp = synth / FRAMES, warp / FRAMES
         print(f"\n{k} modes, {W}x{H}:")
         print(
             f"  D(t) = Σ Re{{φq}} (float32 matrix product)  {1000 * synth:6.1f} ms/frame "

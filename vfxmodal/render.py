@@ -1,6 +1,6 @@
 """Synthesis (paper §4.6): the displacement field of a modal state and the warp of the rest frame.
 
-D(t) = Σ Re{φᵢ qᵢ(t)} (Eq. 18) is one float32 matrix product over modes. The rest frame is warped
+D(t) = Σ Re{φᵢ qᵢ(t)} (Eq. 18) is one float32 matrix-vector product over modes. The rest frame is warped
 forward: every source pixel lands at p + D(p); where two land on one target pixel, the one that
 moves more wins (the paper's depth culling, larger screen motion ≈ closer to the camera); target
 pixels nothing lands on are holes (disocclusions), to be inpainted.
@@ -8,10 +8,10 @@ pixels nothing lands on are holes (disocclusions), to be inpainted.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
 import cv2
+import numba
 import numpy as np
 
 from .errors import ParameterError
@@ -39,7 +39,7 @@ class Image:
 
 
 class ModalBasis:
-    """Mode shapes laid out for fast synthesis: a (2K, H·W·2) float32 matrix [Re φ; Im φ].
+    """Mode shapes laid out for fast synthesis: a (H·W·2, 2K) float32 matrix [Re φ, Im φ].
 
     Parameters
     ----------
@@ -57,7 +57,8 @@ class ModalBasis:
         self.count = k
         self.shape = shapes.shape[1:3]
         flat = shapes.reshape(k, -1)
-        self.matrix = np.ascontiguousarray(np.concatenate([flat.real, flat.imag]), np.float32)
+        # pixel-major: the 2K coefficients of each value are contiguous
+        self.matrix = np.ascontiguousarray(np.concatenate([flat.real, flat.imag]).T, np.float32)
         self.frequencies = modeset.frequencies
         self.dampings = np.array([m.damping for m in modeset.modes])
         self.shapes = shapes
@@ -65,7 +66,7 @@ class ModalBasis:
     def displacement(self, q: np.ndarray) -> np.ndarray:
         """D = Σ Re{φᵢ qᵢ} for complex modal coordinates q (K,): float32 (H, W, 2) in pixels."""
         c = np.concatenate([q.real, -q.imag]).astype(np.float32)
-        return (c @ self.matrix).reshape(*self.shape, 2)
+        return _combine(self.matrix, c).reshape(*self.shape, 2)
 
     def at(self, x: float, y: float) -> np.ndarray:
         """Shapes at a sub-pixel point (bilinear): complex (K, 2) of x, y displacement per mode."""
@@ -81,6 +82,23 @@ class ModalBasis:
             + (1 - fx) * fy * s[:, y0 + 1, x0]
             + fx * fy * s[:, y0 + 1, x0 + 1]
         )
+
+
+@numba.njit(cache=True, parallel=True, fastmath={"reassoc", "contract"})  # no "nsz": keep -0 vs +0 exact
+def _combine(a: np.ndarray, c: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """a @ c for a pixel-major (P, 2K) float32 basis, on numba's threads.
+
+    As fast as OpenBLAS's sgemv alone, but OpenBLAS threads left spinning after a call took a core
+    from the parallel warp and cost ~40 % of a frame (24 vs 16 frames/s at 720p, 34 modes).
+    """
+    n, rows = a.shape
+    out = np.empty(n, np.float32)
+    for p in numba.prange(n):
+        acc = np.float32(0)
+        for k in range(rows):
+            acc += a[p, k] * c[k]
+        out[p] = acc
+    return out
 
 
 def _to_plate(shapes: np.ndarray, modeset: ModeSet, size: tuple[int, int]) -> np.ndarray:
@@ -111,7 +129,7 @@ def forward_warp(image: np.ndarray, d: np.ndarray, still: float = 1e-3) -> tuple
     d : ndarray of float32, shape (H, W, 2)
         Displacement (x, y) of each source pixel, px.
     still : float
-        Pixels moving less than this stay where they are without being splatted.
+        Pixels moving less than this stay where they are (they lose to any pixel landing on them).
 
     Returns
     -------
@@ -126,53 +144,84 @@ def forward_warp(image: np.ndarray, d: np.ndarray, still: float = 1e-3) -> tuple
     -----
     Each moving source pixel covers the (up to) four target pixels around its landing point, so a
     stretched region leaves no cracks. Among the sources covering a target the largest |D| wins
-    (to 1/1024 px; ties: the later source in raster order), so the result is deterministic. The colour is then
-    sampled at target − D(winner) with bilinear interpolation, which keeps sub-pixel motion smooth.
+    (ties: the later source in raster order), so the result is deterministic. The colour is then
+    sampled at target − D(winner) with bilinear interpolation (edge pixels repeated), which keeps
+    sub-pixel motion smooth. Both passes are compiled with numba: a z-buffered scatter has no fast
+    vectorised form (numpy's best, packed keys through ``np.maximum.at``, was 5x slower).
     """
-    h, w = d.shape[:2]
-    dx, dy = d[..., 0].reshape(-1), d[..., 1].reshape(-1)
-    mag = np.hypot(dx, dy)
-    moving = np.flatnonzero(mag >= still)
-    # still pixels show themselves; a pixel that moved away is a hole until something lands on it
-    winner = np.arange(h * w, dtype=np.int64)
-    winner[moving] = -1
-    if moving.size:
-        sx = (moving % w).astype(np.float32) + dx[moving]
-        sy = (moving // w).astype(np.float32) + dy[moving]
-        x0, y0 = np.floor(sx).astype(np.int32), np.floor(sy).astype(np.int32)
-        # z-test in one pass: the key packs |D| (1/1024 px steps) above the source index, so the
-        # largest key per target is the source that moves most (ties: the later source)
-        key = (np.minimum(mag[moving] * 1024, 2**30).astype(np.int64) + 1) << 32 | moving
-        best = np.full(h * w + 1, -1, np.int64)  # the last slot collects splats that leave the frame
-        trash = h * w
-        base = y0 * w + x0
-        inx = ((x0 >= 0) & (x0 < w), (x0 >= -1) & (x0 < w - 1))
-        iny = ((y0 >= 0) & (y0 < h), (y0 >= -1) & (y0 < h - 1))
-        for ox in (0, 1):
-            for oy in (0, 1):
-                np.maximum.at(best, np.where(inx[ox] & iny[oy], base + (oy * w + ox), trash), key)
-        best = best[:trash]
-        covered = best >= 0
-        winner[covered] = best[covered] & 0xFFFFFFFF
-    holes = winner < 0
-    win = np.where(holes, 0, winner)
-    fwd = d.reshape(-1, 2)[win]
-    fwd[holes.reshape(-1)] = 0
-    fwd = fwd.reshape(h, w, 2)
-    gx, gy = _grid(h, w)
-    out = cv2.remap(image, gx - fwd[..., 0], gy - fwd[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    if out.ndim == 2:
-        out = out[:, :, None]
-    holes = holes.reshape(h, w)
-    out[holes] = 0
-    return out, fwd, holes
+    if image.ndim == 2:
+        image = image[:, :, None]
+    d = np.ascontiguousarray(d, np.float32)
+    fwd, holes = _splat(d, np.float32(still))
+    return _sample(np.ascontiguousarray(image, np.float32), fwd, holes), fwd, holes
 
 
-@functools.lru_cache(maxsize=4)
-def _grid(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
-    gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
-    gx.flags.writeable = gy.flags.writeable = False
-    return gx, gy
+@numba.njit(cache=True, parallel=True)
+def _splat(d: np.ndarray, still: np.float32):  # pragma: no cover - compiled
+    """Z-buffered splat: the displacement of the winning source at every target, and the holes.
+
+    The source rows are split into bands splatted in parallel into their own z-buffers, then merged
+    keeping the larger |D| (ties: the later band), which is exactly the sequential raster-order result.
+    """
+    h, w = d.shape[0], d.shape[1]
+    mag = np.empty((h, w), np.float32)
+    holes = np.empty((h, w), np.bool_)
+    for y in numba.prange(h):
+        for x in range(w):
+            m = np.float32(np.sqrt(d[y, x, 0] * d[y, x, 0] + d[y, x, 1] * d[y, x, 1]))
+            mag[y, x] = m
+            holes[y, x] = m >= still  # moved away: a hole unless something lands here
+    bands = 2
+    zbuf = np.full((bands, h, w), -1.0, np.float32)  # still pixels keep their place at priority −1
+    land = np.zeros((bands, h, w, 2), np.float32)
+    for band in numba.prange(bands):
+        for y in range(band * h // bands, (band + 1) * h // bands):
+            for x in range(w):
+                m = mag[y, x]
+                if m < still:
+                    continue
+                dx, dy = d[y, x, 0], d[y, x, 1]
+                x0, y0 = int(np.floor(x + dx)), int(np.floor(y + dy))
+                for ty in range(max(y0, 0), min(y0 + 2, h)):
+                    for tx in range(max(x0, 0), min(x0 + 2, w)):
+                        if m >= zbuf[band, ty, tx]:  # ties: the later source in raster order
+                            zbuf[band, ty, tx] = m
+                            land[band, ty, tx, 0] = dx
+                            land[band, ty, tx, 1] = dy
+    fwd = np.zeros((h, w, 2), np.float32)
+    for y in numba.prange(h):
+        for x in range(w):
+            best = -1
+            z = np.float32(-1.0)
+            for band in range(bands):
+                if zbuf[band, y, x] >= 0 and zbuf[band, y, x] >= z:
+                    z = zbuf[band, y, x]
+                    best = band
+            if best >= 0:
+                fwd[y, x, 0] = land[best, y, x, 0]
+                fwd[y, x, 1] = land[best, y, x, 1]
+                holes[y, x] = False
+    return fwd, holes
+
+
+@numba.njit(cache=True, parallel=True)
+def _sample(image: np.ndarray, fwd: np.ndarray, holes: np.ndarray):  # pragma: no cover - compiled
+    """Bilinear sample of the rest image at target − forward (edges repeated); zero in holes."""
+    h, w, c = image.shape
+    out = np.zeros((h, w, c), np.float32)
+    for y in numba.prange(h):
+        for x in range(w):
+            if holes[y, x]:
+                continue
+            sx = min(max(x - fwd[y, x, 0], 0.0), w - 1.0)
+            sy = min(max(y - fwd[y, x, 1], 0.0), h - 1.0)
+            x0, y0 = min(int(sx), w - 2), min(int(sy), h - 2)
+            ax, ay = sx - x0, sy - y0
+            for k in range(c):
+                top = image[y0, x0, k] * (1 - ax) + image[y0, x0 + 1, k] * ax
+                bot = image[y0 + 1, x0, k] * (1 - ax) + image[y0 + 1, x0 + 1, k] * ax
+                out[y, x, k] = top * (1 - ay) + bot * ay
+    return out
 
 
 def inpaint(
