@@ -33,6 +33,7 @@ class Simulate(NodeType):
         "damping": Param("floats", None, "damping ratio override: one value or one per mode (default: the file's)"),
     }
     output = "state"
+    reads_shot = True
 
     def compute(self, ctx):
         modeset = ctx.input("modes")

@@ -29,13 +29,12 @@ class Warp(NodeType):
     def compute(self, ctx):
         clip = ctx.input("image")
         rest_frame = ctx.value("rest_frame")
-        rest = ctx.graph.memo(
-            ("rest", ctx.graph.hash(ctx.node.inputs["image"][0], ctx.frame), rest_frame),
+        rest = ctx.memo(
+            ("rest", ctx.input_hash("image"), rest_frame),
             lambda: clip.rgba(rest_frame if rest_frame is not None else clip.plate().first_frame),
         )
-        modes_hash = ctx.graph.hash(ctx.node.inputs["modes"][0], ctx.frame)
-        basis = ctx.graph.memo(
-            ("basis", modes_hash, rest.shape[:2]), lambda: ModalBasis(ctx.input("modes"), rest.shape[:2])
+        basis = ctx.memo(
+            ("basis", ctx.input_hash("modes"), rest.shape[:2]), lambda: ModalBasis(ctx.input("modes"), rest.shape[:2])
         )
         d = basis.displacement(ctx.input("state").q(ctx.frame)) * np.float32(ctx.value("gain"))
         out, fwd, holes = forward_warp(rest, d)

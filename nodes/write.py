@@ -55,6 +55,7 @@ class Write(NodeType):
     }
     output = "write"
     per_frame = True
+    reads_shot = True
 
     def is_output(self) -> bool:
         return True

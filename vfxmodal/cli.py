@@ -284,7 +284,7 @@ def cmd_info(args: argparse.Namespace) -> int:
         state = "" if node.enabled else "  (disabled)"
         if node.type.persist:
             state += "  cached" if graph.cached(name) else "  not cached"
-        scope = f"frame {first}" if graph._depends_on_frame(name) else "shot"
+        scope = f"frame {first}" if graph.depends_on_frame(name) else "shot"
         print(f"node     {name:<12} {node.type.op:<12} {graph.hash(name, first)[:16]}  [{scope}]{state}")
     return 0
 

@@ -137,6 +137,8 @@ class NodeType:
     per_frame: bool = False
     #: cache the result on disk (expensive analysis)
     persist: bool = False
+    #: the output depends on the shot's name, fps or frame range (simulation, writers)
+    reads_shot: bool = False
 
     def reads_frame(self, params: dict, frame: int) -> int | None:
         """The frame this node reads at shot frame ``frame`` (None: the same value for every frame)."""
@@ -263,8 +265,13 @@ class Context:
             return values
         return values[0] if values else None
 
-    def cache_dir(self) -> Path:
-        return self.graph.cache_dir
+    def input_hash(self, name: str) -> str:
+        """Hash of the (first) node connected to an input, at the context frame."""
+        return self.graph.hash(self.node.inputs[name][0], self.frame)
+
+    def memo(self, key: tuple, make):
+        """Something derived from hashed inputs (put their hashes in ``key``), made once per graph."""
+        return self.graph.memo(key, make)
 
 
 class Graph:
@@ -285,6 +292,7 @@ class Graph:
         self._frame_values: OrderedDict[str, Any] = OrderedDict()
         self.stats = {"computed": [], "disk_hits": [], "memory_hits": 0}
         self._memo: dict = {}
+        self._per_frame: dict[str, bool] = {}
 
     def memo(self, key: tuple, make):
         """A value derived from hashed inputs, made once per graph (e.g. a layout of the mode shapes)."""
@@ -300,7 +308,7 @@ class Graph:
     def hash(self, name: str, frame: int) -> str:
         """Hash of a node's output at a frame: type, version, params, files, inputs, frame read."""
         node = self.nodes[name]
-        key = (name, frame if self._depends_on_frame(name) else None)
+        key = (name, frame if self.depends_on_frame(name) else None)
         if key in self._hashes:
             return self._hashes[key]
         if not node.enabled:
@@ -318,24 +326,29 @@ class Graph:
                 },
                 "inputs": {k: [self.hash(u, frame) for u in ups] for k, ups in sorted(node.inputs.items())},
                 "frame": self._frame_key(name, frame),
-                "shot": {"fps": self.shot.fps} if node.type.per_frame else {},
+                "shot": [self.shot.name, self.shot.fps, self.shot.frames[0], self.shot.frames[-1]]
+                if node.type.reads_shot
+                else None,
             }
             h = hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()
         self._hashes[key] = h
         return h
 
-    def _depends_on_frame(self, name: str, _seen: frozenset = frozenset()) -> bool:
-        node = self.nodes[name]
-        if node.type.per_frame:
-            return True
-        return any(self._depends_on_frame(u, _seen | {name}) for ups in node.inputs.values() for u in ups)
+    def depends_on_frame(self, name: str) -> bool:
+        """Whether a node's value changes with the frame (it or something it reads is per frame)."""
+        if name not in self._per_frame:
+            node = self.nodes[name]
+            self._per_frame[name] = node.type.per_frame or any(
+                self.depends_on_frame(u) for ups in node.inputs.values() for u in ups
+            )
+        return self._per_frame[name]
 
     # evaluation
     def evaluate(self, name: str, frame: int) -> Any:
         """The output of node ``name`` at shot frame ``frame`` (computed once per hash)."""
         node = self.nodes[name]
         h = self.hash(name, frame)
-        store = self._frame_values if self._depends_on_frame(name) else self._shot_values
+        store = self._frame_values if self.depends_on_frame(name) else self._shot_values
         if h in store:
             self.stats["memory_hits"] += 1
             return store[h]
@@ -350,7 +363,7 @@ class Graph:
                 except GraphError:
                     raise
                 except VfxmodalError as exc:
-                    where = f"frame {frame}: " if self._depends_on_frame(name) else ""
+                    where = f"frame {frame}: " if self.depends_on_frame(name) else ""
                     raise GraphError(f"{name} ({node.type.op}): {where}{exc}") from None
                 self.stats["computed"].append(name)
                 if node.type.persist:
@@ -413,7 +426,7 @@ class Graph:
 
     def shot_level(self) -> list[str]:
         """Nodes the render reads whose value is the same at every frame (analysis, simulation)."""
-        return [n for n in self.upstream(self.outputs()) if not self._depends_on_frame(n)]
+        return [n for n in self.upstream(self.outputs()) if not self.depends_on_frame(n)]
 
     def outputs(self) -> list[str]:
         """The nodes a render evaluates at every frame (enabled writers)."""
