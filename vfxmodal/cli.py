@@ -326,7 +326,8 @@ def main(argv: list[str] | None = None) -> int:
         }
         return commands[args.command](args)
     except VfxmodalError as exc:
-        print(f"vfxmodal: error: {exc}", file=sys.stderr)
+        for line in str(exc).splitlines():
+            print(f"vfxmodal: error: {line}", file=sys.stderr)
         return exc.exit_code
     except BrokenPipeError:  # e.g. `vfxmodal nodes | head`
         sys.stderr.close()

@@ -201,9 +201,8 @@ def _build_node(name: str, spec: Any, shot: Shot, at, problems: list[str]) -> No
     for key, value in raw.items():
         where = at("nodes", name, "params", key)
         if key not in ntype.params:
-            problems.append(
-                f"{name}.{key}: unknown parameter of {ntype.op}; expected one of {', '.join(ntype.params)} {where}"
-            )
+            known = f"expected one of {', '.join(ntype.params)}" if ntype.params else f"{ntype.op} has none"
+            problems.append(f"{name}.{key}: unknown parameter of {ntype.op}; {known} {where}")
             continue
         decl = ntype.params[key]
         try:
