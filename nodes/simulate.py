@@ -51,11 +51,12 @@ class Simulate(NodeType):
             return basis.at((p[0] - x0) / ds, (p[1] - y0) / ds) * ds
 
         frames = list(range(ctx.shot.frames[0], ctx.shot.frames[-1] + 1))
+        sources = [src for item in ctx.input("forces") for src in (item if isinstance(item, list) else [item])]
         return run(
             basis.frequencies,
             dampings,
             shape_at,
-            ctx.input("forces"),
+            sources,
             frames,
             scale / ctx.shot.fps,
             per_mode(ctx.value("mass"), k, "mass"),

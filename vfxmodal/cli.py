@@ -104,6 +104,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(the bar pulled, released and tapped).",
     )
     d.add_argument("dir", nargs="?", default="vfxmodal-demo", help="output folder (default ./vfxmodal-demo)")
+    d.add_argument(
+        "--scene",
+        default="demo",
+        choices=("demo", "robot", "forcetree"),
+        help="demo (pull, release, tap), robot (a rider rolls along the bar) or forcetree (branches pushed by a hand)",
+    )
 
     def shot_parser(name: str, text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text, description=text)
@@ -174,58 +180,25 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .extract import extract_modes
-    from .io.mask import read_mask
-    from .io.modefile import write_modes
-    from .io.plate import Plate
-    from .report import write_report
-    from .synthetic import demo_scene, write_sequence
-
-    folder = args.dir
-    scene = demo_scene()
-    log.info(
-        "rendering the demo plate: %d frames %dx%d at %g fps into %s",
-        scene.frames,
-        scene.width,
-        scene.height,
-        scene.fps,
-        folder,
-    )
-    pattern = write_sequence(os.path.join(folder, "plate"), scene)
-    plate = Plate(pattern, fps=scene.fps)
-    mask = read_mask(os.path.join(folder, "plate", "mask.png"), plate)
-    analysis = extract_modes(plate, mask, count=len(scene.frequencies))
-    out = os.path.join(folder, "modes.exr")
-    write_modes(out, analysis.modeset)
-    paths = write_report(analysis, os.path.join(folder, "report"))
-    import importlib.util
-
-    from .farm import render
-    from .shot import load_shot
-
-    scenes = importlib.util.find_spec("vfxmodal.scenes").submodule_search_locations[0]
-    graph = load_shot(
-        os.path.join(scenes, "demo.yaml"),
-        variables={"DEMO": os.path.abspath(folder)},
-        cache_dir=os.path.join(folder, "cache"),
-    )
-    rendered = render(graph)
-    if rendered.failed:
-        print(f"vfxmodal: demo frames failed: {rendered.failed_range}", file=sys.stderr)
-        return 1
-    print(f"demo plate   {pattern} ({scene.frames} frames, {scene.fps:g} fps)")
-    print(f"mode file    {out}")
-    print(f"report       {', '.join(paths)}")
-    print(
-        f"render       {os.path.join(folder, 'render', 'demo.####.exr')} ({len(rendered.written)} frames of "
-        "scenes/demo.yaml: pulled, released, tapped)"
-    )
-    print("known mode    recovered          error")
+    from .demo import run_demo
     from .modes import mac
 
+    res = run_demo(args.dir, args.scene)
+    if res.render.failed:
+        print(f"vfxmodal: demo frames failed: {res.render.failed_range}", file=sys.stderr)
+        return 1
+    scene = res.scene
+    print(f"demo plate   {res.pattern} ({scene.frames} frames, {scene.fps:g} fps)")
+    print(f"mode file    {res.modes_path}")
+    print(f"report       {', '.join(res.report)}")
+    print(
+        f"render       {os.path.join(args.dir, 'render', args.scene + '.####.exr')} "
+        f"({len(res.render.written)} frames of scenes/{args.scene}.yaml); preview {res.preview}"
+    )
+    print("known mode    recovered          error")
+    sel = scene.mask > 0.5
     for f_true, shape in zip(scene.frequencies, scene.shapes, strict=True):
-        rec = min(analysis.modeset.modes, key=lambda m: abs(m.frequency - f_true))
-        sel = scene.mask > 0.5
+        rec = min(res.analysis.modeset.modes, key=lambda m: abs(m.frequency - f_true))
         print(
             f"{f_true:8.3f} Hz  {rec.frequency:8.3f} Hz   {100 * (rec.frequency - f_true) / f_true:+.2f} %"
             f"   MAC {mac(rec.shape[sel], shape[sel]):.3f}"

@@ -37,7 +37,7 @@ from .errors import ParameterError, VfxmodalError
 log = logging.getLogger("vfxmodal")
 
 REQUIRED = object()
-PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "floats", "frames")
+PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "points", "floats", "frames")
 
 
 class GraphError(VfxmodalError):
@@ -49,7 +49,8 @@ class Param:
     """A typed node parameter.
 
     ``type`` is one of float, int, bool, str, path (resolved against the shot file), choice (one of
-    ``choices``), vec2 ([x, y]), floats (a number, or a list of numbers: one per mode) and frames
+    ``choices``), vec2 ([x, y]), points (a list of [x, y]), floats (a number, or a list of numbers:
+    one per mode) and frames
     (a frame number or list of frame numbers). ``keyframe`` params also accept a curve.
     """
 
@@ -96,6 +97,15 @@ class Param:
             if not (isinstance(value, list | tuple) and len(value) == 2 and all(_is_num(v) for v in value)):
                 raise ParameterError(f"expected [x, y], got {value!r}")
             return [float(v) for v in value]
+        if t == "points":
+            ok = (
+                isinstance(value, list)
+                and value
+                and all(isinstance(p, list | tuple) and len(p) == 2 and all(_is_num(v) for v in p) for p in value)
+            )
+            if not ok:
+                raise ParameterError(f"expected a list of [x, y] points, got {value!r}")
+            return [[float(v) for v in p] for p in value]
         if t == "floats":
             if _is_num(value):
                 return float(value)

@@ -94,7 +94,8 @@ class ForceSource:
     """One interaction on the object, in plate pixels and shot frames.
 
     kind ``force``: a force at ``point`` along ``direction`` with a (keyframed) ``strength``
-    (px/s² per unit modal mass: a mode with |φ(p)| = 1 px deflects strength/ω² px statically).
+    (px/s² per unit modal mass: a mode with |φ(p)| = 1 px deflects strength/ω² px statically),
+    acting from ``at[0]`` (default: always) until ``release`` (default: never) — a rider's weight.
     kind ``impulse``: at each frame of ``at``, a velocity kick of ``strength`` px/s along the direction.
     kind ``pull``: from ``at[0]`` until ``release`` the state is set so that ``point`` is displaced by
     ``strength`` px along the direction (``maximize: displacement``, Eq. 15–16) or moves at
@@ -181,7 +182,8 @@ def run(
             c = shape_at(np.asarray(src.point(frame), float)) @ (d / norm)  # dᵀφᵢ(p), complex (K,)
             s = float(src.strength(frame))
             if src.kind == "force":
-                force += s * c.real
+                if (not src.at or frame >= src.at[0]) and (src.release is None or frame < src.release):
+                    force += s * c.real
             elif src.kind == "impulse" and frame in src.at:
                 y[:, 1] += s * c.real / masses
             elif src.kind == "pull" and src.at and src.at[0] <= frame and (src.release is None or frame < src.release):

@@ -93,6 +93,10 @@ class SyntheticScene:
     noise: float
     seed: int
     excitation: str = "tap"
+    #: a static vertical trunk the bars grow from: (x of its centre, width), px
+    trunk: tuple[float, float] | None = None
+    #: a textured disk moving up and down: (x, y, amplitude px, frequency Hz, radius px)
+    hand: tuple[float, float, float, float, float] | None = None
     frequencies: np.ndarray = field(init=False)
     dampings: np.ndarray = field(init=False)
     shapes: np.ndarray = field(init=False)
@@ -105,9 +109,18 @@ class SyntheticScene:
         rng = np.random.default_rng(self.seed)
         yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
         self._bg = 0.5 + 0.09 * band_limited_texture((h, w), rng)
+        self._bg_rgb = self._bg[:, :, None] * np.array((0.55, 0.70, 0.95), np.float32)
+        if self.trunk is not None:
+            tx, tw = self.trunk
+            bark = (0.45 + 0.15 * band_limited_texture((h, w), rng))[:, :, None] * np.array((0.8, 0.55, 0.35))
+            cover = np.clip(tw / 2 + 0.5 - np.abs(xx - tx), 0, 1)[:, :, None]
+            self._bg_rgb = (cover * bark + (1 - cover) * self._bg_rgb).astype(np.float32)
+        if self.hand is not None:
+            self._hand_tex = ndi.spline_filter(0.55 + 0.25 * band_limited_texture((h, w), rng), order=3)
         self._layers = []
         freqs, damps, shapes, owner, amps = [], [], [], [], []
         mask = np.zeros((h, w), np.float32)
+        bar_masks = []
         for bi, bar in enumerate(self.bars):
             s = (xx - bar.x0) / (bar.x1 - bar.x0)
             for n, (f, xi, amp) in enumerate(bar.modes):
@@ -123,6 +136,7 @@ class SyntheticScene:
                 owner.append(bi)
             tex = 0.5 + 0.2 * band_limited_texture((h, w), rng)
             alpha = _bar_alpha(xx, yy, bar)
+            bar_masks.append(alpha > 0.5)
             mask = np.maximum(mask, (alpha > 0.5).astype(np.float32))
             self._layers.append(
                 (ndi.spline_filter(tex, order=3), alpha.astype(np.float32), np.array(bar.color, np.float32))
@@ -135,9 +149,9 @@ class SyntheticScene:
             self.frequencies, self.dampings, np.array(amps), self.frames, self.fps, self.excitation, rng
         )
         self.shapes = np.stack(shapes)
-        self.shapes *= (self.mask > 0)[None, :, :, None]  # ground truth lives on the bars
+        # ground truth lives on each mode's own bar
+        self.shapes *= np.stack([bar_masks[b] for b in self.owner])[:, :, :, None]
         self._fields = [np.stack(shapes)[self.owner == bi] for bi in range(len(self.bars))]
-        self._bg_color = np.array((0.55, 0.70, 0.95), np.float32)
 
     def displacement(self, t: int) -> np.ndarray:
         """True displacement (2, H, W) at frame t on the bars (rest coordinates), zero elsewhere."""
@@ -148,7 +162,7 @@ class SyntheticScene:
         """Frame t as RGB float32 (H, W, 3) in [0, 1], with sensor noise, before quantisation."""
         rng = np.random.default_rng((self.seed, t)) if rng is None else rng
         h, w = self.height, self.width
-        img = self._bg[:, :, None] * self._bg_color[None, None, :]
+        img = self._bg_rgb.copy()
         for bi, (coef, alpha, color) in enumerate(self._layers):
             bar = self.bars[bi]
             qv = self.q[t, self.owner == bi]
@@ -165,9 +179,32 @@ class SyntheticScene:
             a = ndi.map_coordinates(alpha, [Y, X], order=1, mode="constant")
             region = img[r0:r1]
             img[r0:r1] = a[:, :, None] * (tex[:, :, None] * color) + (1 - a[:, :, None]) * region
+        if self.hand is not None:
+            img = self._draw_hand(img, t)
         if self.noise > 0:
             img = img + rng.normal(0.0, self.noise, img.shape)
         return np.clip(img, 0.0, 1.0).astype(np.float32)
+
+    def hand_position(self, t: float) -> np.ndarray:
+        """Centre (x, y) of the hand at frame t, px."""
+        x, y, amp, freq, _ = self.hand
+        return np.array([x, y + amp * np.sin(2 * np.pi * freq * t / self.fps)])
+
+    def _draw_hand(self, img: np.ndarray, t: int) -> np.ndarray:
+        cx, cy = self.hand_position(t)
+        r = self.hand[4]
+        y0, y1 = max(0, int(cy - r - 2)), min(self.height, int(cy + r + 3))
+        x0, x1 = max(0, int(cx - r - 2)), min(self.width, int(cx + r + 3))
+        yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float64)
+        # the hand's texture moves with it: sample it at rest-relative coordinates (exact sub-pixel motion)
+        x_rest, y_rest = self.hand[0], self.hand[1]
+        tex = ndi.map_coordinates(
+            self._hand_tex, [yy - cy + y_rest, xx - cx + x_rest], order=3, prefilter=False, mode="mirror"
+        )
+        a = np.clip(r + 0.5 - np.hypot(xx - cx, yy - cy), 0, 1)[:, :, None]
+        skin = tex[:, :, None] * np.array((0.95, 0.75, 0.6), np.float32)
+        img[y0:y1, x0:x1] = a * skin + (1 - a) * img[y0:y1, x0:x1]
+        return img
 
     def render_u8(self, t: int) -> np.ndarray:
         """Frame t as 8-bit RGB, the way a camera would store it."""
@@ -288,3 +325,32 @@ def demo_scene() -> SyntheticScene:
         modes=[(2.5, 0.02, 0.9), (6.5, 0.015, 0.6), (11.0, 0.01, 0.45)],
         seed=7,
     )
+
+
+def forcetree_scene(frames: int = 240, fps: float = 60.0, seed: int = 12) -> SyntheticScene:
+    """A trunk with three branches (cantilevers at 2, 3.3 and 4.6 Hz) and, to its right, a hand moving
+    up and down at 0.5 Hz: the ForceTree example's plate."""
+    w, h = 480, 270
+    trunk_x, trunk_w = 70.0, 22.0
+    branches = [
+        Bar(trunk_x, 300, 70, 12, [(2.0, 0.03, 0.8)], color=(0.45, 0.75, 0.35)),
+        Bar(trunk_x, 270, 135, 12, [(3.3, 0.03, 0.7)], color=(0.40, 0.70, 0.30)),
+        Bar(trunk_x, 240, 200, 12, [(4.6, 0.03, 0.6)], color=(0.50, 0.80, 0.40)),
+    ]
+    return SyntheticScene(
+        w, h, frames, fps, branches, 0.004, seed, "tap", trunk=(trunk_x, trunk_w), hand=(400.0, 135.0, 40.0, 0.5, 22.0)
+    )
+
+
+def robot_sprite(path: str | os.PathLike, size: int = 36) -> str:
+    """Draw a small wheeled robot as an RGBA PNG (premultiplied on load), its wheels' contact at the
+    middle of the bottom edge; returns the path."""
+    img = np.zeros((size, size, 4), np.uint8)
+    body = (70, 70, 210, 255)  # BGR + alpha: a red body
+    cv2.rectangle(img, (6, 6), (size - 7, size - 12), body, -1, cv2.LINE_AA)
+    cv2.rectangle(img, (10, 10), (size - 11, 16), (240, 240, 120, 255), -1, cv2.LINE_AA)  # visor
+    cv2.line(img, (size // 2, 6), (size // 2, 1), (200, 200, 200, 255), 2, cv2.LINE_AA)  # antenna
+    for cx in (11, size - 12):
+        cv2.circle(img, (cx, size - 7), 6, (40, 40, 40, 255), -1, cv2.LINE_AA)
+    cv2.imwrite(os.fspath(path), img)
+    return os.fspath(path)

@@ -1,0 +1,39 @@
+"""frame: a plate's frame as an image (the live plate, or a held frame), with an optional matte."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph import Input, NodeType, Param
+from vfxmodal.render import Image
+
+
+class Frame(NodeType):
+    op = "frame"
+    doc = "The plate at the shot frame (frame − offset) or a held frame, as an image; a matte PNG sets its alpha."
+    inputs = {"plate": Input("clip", "the plate")}
+    params = {
+        "hold": Param("int", None, "plate frame to hold (default: follow the shot)"),
+        "matte": Param("path", None, "PNG the size of the plate; white = alpha 1"),
+    }
+    output = "image"
+    per_frame = True
+
+    def reads_frame(self, params: dict, frame: int) -> int | None:
+        return params["hold"] if params["hold"] is not None else frame
+
+    def compute(self, ctx):
+        clip = ctx.input("plate")
+        hold = ctx.value("hold")
+        rgba = clip.rgba(hold if hold is not None else ctx.frame - clip.offset)
+        if ctx.value("matte"):
+            matte = cv2.imread(ctx.value("matte"), cv2.IMREAD_GRAYSCALE)
+            if matte is None or matte.shape != rgba.shape[:2]:
+                raise ParameterError(f"matte: {ctx.value('matte')} is missing or not the plate's size")
+            rgba = rgba * (matte.astype(np.float32) / 255)[:, :, None]
+        return Image(rgba)
+
+
+NODE = Frame
