@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from vfxmodal.extract import extract_shapes, select_peaks
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.modes import parse_frequency_list
+from vfxmodal.peaks import parse_frequency_list
 
 
 class Selector(NodeType):
@@ -16,7 +16,7 @@ class Selector(NodeType):
         "fmax": Param("float", None, "highest frequency searched (default Nyquist)", units="Hz"),
         "count": Param("int", 5, "modes picked automatically"),
         "freqs": Param("str", None, "explicit frequencies and ranges, e.g. '64,128' or '72-92'"),
-        "prominence": Param("float", 6.0, "minimum peak prominence", units="dB"),
+        "prominence": Param("float", 3.0, "minimum prominence of an automatic peak", units="dB"),
     }
     output = "modes"
     persist = True

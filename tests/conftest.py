@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from vfxmodal.synthetic import bar_scene, two_bar_scene, write_video
+from vfxmodal.synthetic import ambient_bar_scene, ambient_two_bar_scene, bar_scene, two_bar_scene, write_video
 
 REAL = Path(os.environ.get("VFXMODAL_REAL_DATA", Path(__file__).resolve().parents[2] / "shared" / "data" / "real"))
 
@@ -37,3 +37,17 @@ def two_bars(tmp_path_factory):
     scene = two_bar_scene(frames=300)
     path = write_video(tmp_path_factory.mktemp("two") / "two.mp4", scene)
     return scene, path
+
+
+@pytest.fixture(scope="session")
+def kicked_bar(tmp_path_factory):
+    """A bar kicked at random in three modes of 1, 0.3 and 0.2 px, 9 s, textured background, H.264 CRF 20."""
+    scene = ambient_bar_scene()
+    return scene, write_video(tmp_path_factory.mktemp("kicked") / "bar.mp4", scene, "h264-crf20")
+
+
+@pytest.fixture(scope="session")
+def kicked_two_bars(tmp_path_factory):
+    """Two independent bars kicked at random (1.9 + 5.3 Hz, and a 2.6 Hz one 24 dB weaker), 10 s, H.264 CRF 20."""
+    scene = ambient_two_bar_scene()
+    return scene, write_video(tmp_path_factory.mktemp("kicked2") / "two.mp4", scene, "h264-crf20")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vfxmodal import Plate, extract_modes
-from vfxmodal.modes import mac
+from vfxmodal.shapes import mac
 from vfxmodal.synthetic import bar_scene, write_sequence
 
 
@@ -85,3 +85,59 @@ def test_dis_method_finds_the_same_modes(bar):
     half_bin = 0.5 * scene.fps / scene.frames
     for f_true in scene.frequencies:
         assert min(abs(m.frequency - f_true) for m in modes) < max(0.005 * f_true, half_bin)
+
+
+def _bar_masks(scene):
+    yy, xx = np.mgrid[0 : scene.height, 0 : scene.width].astype(float)
+    return [_bar_alpha(xx, yy, bar) > 0.5 for bar in scene.bars]
+
+
+# measured on these plates (error %, bins; MAC; share of energy on the own bar / off every bar):
+#   kicked bar   2.2 Hz −1.05 %, −0.21 bin, 0.992 | 6.1 Hz −0.47 %, 0.942 | 10.8 Hz +0.25 %, 0.895 | own 1.000, off 0.000
+#   two bars     1.9 Hz −0.53 %, −0.10 bin, 0.997 | 5.3 Hz −0.94 %, 0.958 | 2.6 Hz −0.54 %, 0.894 | own ≥ 0.999
+KICKED_MAC = {2.2: 0.985, 6.1: 0.935, 10.8: 0.885, 1.9: 0.99, 5.3: 0.95, 2.6: 0.885}
+
+
+@pytest.mark.parametrize("plate", ["kicked_bar", "kicked_two_bars"])
+def test_kicked_objects_under_h264_every_mode_and_nothing_else(plate, request):
+    """Ambient random kicks, textured background, H.264: every true mode found with default settings and
+    no other; frequencies within 0.5 % / 0.2 bin or, where the kicks make that impossible, within
+    2.5 reported standard errors (each under 1 %); shapes on their own bar and nowhere else."""
+    scene, path = request.getfixturevalue(plate)
+    modes = extract_modes(Plate(path, fps=scene.fps), mask=scene.mask).modeset.modes
+    assert len(modes) == len(scene.frequencies), [m.frequency for m in modes]
+    bars = _bar_masks(scene)
+    off = scene.mask < 0.5
+    bin_hz = scene.fps / scene.frames
+    for f_true, true, owner in zip(scene.frequencies, scene.shapes, scene.owner, strict=True):
+        rec = min(modes, key=lambda m: abs(m.frequency - f_true))
+        err = abs(rec.frequency - f_true)
+        assert rec.frequency_error < 0.01 * f_true
+        assert err <= max(0.005 * f_true, 0.2 * bin_hz, 2.5 * rec.frequency_error), (f_true, rec.frequency)
+        assert err < 0.012 * f_true  # measured: at most 1.05 %
+        assert rec.mpc > 0.95
+        own = bars[owner]
+        assert mac(rec.shape[own], true[own]) >= KICKED_MAC[f_true], (f_true, mac(rec.shape[own], true[own]))
+        energy = (np.abs(rec.shape) ** 2).sum(-1)
+        assert energy[own].sum() >= 0.99 * energy.sum()
+        assert energy[off].sum() <= 0.005 * energy.sum()
+
+
+def test_a_weak_mode_20_db_under_its_neighbour_is_found(kicked_two_bars):
+    scene, path = kicked_two_bars
+    modes = extract_modes(Plate(path, fps=scene.fps), mask=scene.mask).modeset.modes
+    weak = min(modes, key=lambda m: abs(m.frequency - 2.6))
+    strong = max(modes, key=lambda m: m.power)
+    assert abs(weak.frequency - 2.6) < 0.02 and 10 * np.log10(strong.power / weak.power) > 20  # measured 24 dB
+
+
+def test_count_one_gives_the_strongest_mode(kicked_bar):
+    scene, path = kicked_bar
+    (mode,) = extract_modes(Plate(path, fps=scene.fps), mask=scene.mask, count=1).modeset.modes
+    assert abs(mode.frequency - 2.2) < 0.03  # the fundamental, not the most prominent peak
+
+
+def test_ranges_take_the_strongest_peak_inside_each(bar):
+    scene, path = bar
+    modes = extract_modes(Plate(path, fps=scene.fps), mask=scene.mask, freqs=[(1.5, 4.0), (9.0, 13.0)]).modeset.modes
+    assert [round(m.frequency, 1) for m in modes] == [2.5, 11.0]

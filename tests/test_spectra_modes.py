@@ -2,15 +2,11 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.modes import (
-    find_peaks,
-    half_power_damping,
-    mac,
-    normalize_shape,
-    parse_frequency_list,
-    rotate_to_real,
-)
-from vfxmodal.spectra import SpectralAccumulator, dft_at, frequency_axis, power_spectrum
+from vfxmodal.modal_fit import fit_mode
+from vfxmodal.peaks import parse_frequency_list
+from vfxmodal.shapes import mac, normalize_shape, phase_collinearity, rotate_to_real
+from vfxmodal.simulate import simulate
+from vfxmodal.spectra import SpectralAccumulator, detection_spectrum, dft_at, frequency_axis, power_spectrum
 
 
 def test_sinusoid_amplitude_reads_in_pixels():
@@ -41,27 +37,65 @@ def test_streaming_accumulator_equals_the_in_memory_dft():
     assert np.allclose(acc.result(), whole, atol=1e-4)
 
 
-def lorentzian(f, f0, xi):
-    w, w0 = 2 * np.pi * f, 2 * np.pi * f0
-    return 1.0 / ((w0**2 - w**2) ** 2 + (2 * xi * w0 * w) ** 2)
+def test_detection_spectrum_finds_a_weak_mode_beside_a_strong_one_elsewhere():
+    """A mode 20 dB under a strong one, on its own 2 % of the pixels, stands out of the detection spectrum
+    as far as the strong one does, though it is invisible in the mask's mean power."""
+    rng = np.random.default_rng(3)
+    t, n, fps = 600, 5000, 60.0
+    k = np.arange(t)[:, None]
+    vol = 0.02 * rng.standard_normal((t, 2, n)).astype(np.float32)
+    vol[:, 1, :100] += 1.0 * np.sin(2 * np.pi * 1.9 * k / fps)
+    vol[:, 1, 100:200] += 0.1 * np.sin(2 * np.pi * 2.6 * k / fps + 1.0)  # 20 dB weaker
+    f = frequency_axis(t, fps)
+    snr, _ = detection_spectrum(vol, np.ones(n))
+    db = 10 * np.log10(snr)
+    strong, weak = db[np.argmin(abs(f - 1.9))], db[np.argmin(abs(f - 2.6))]
+    floor = np.median(db)
+    assert strong - floor > 30 and weak - floor > 20, (strong, weak, floor)  # measured: 32.6 and 22.7 dB
+    mean = power_spectrum(vol, np.ones(n))
+    assert mean[np.argmin(abs(f - 2.6))] < 0.013 * mean[np.argmin(abs(f - 1.9))]  # measured: 0.0117 (−19.3 dB)
 
 
-def test_peak_picking_finds_modes_above_a_sloped_background():
-    f = np.linspace(0, 50, 1001)
-    power = 1e-7 / (1 + f) + 1e-6 * (lorentzian(f, 7.3, 0.02) / lorentzian(7.3, 7.3, 0.02))
-    power += 3e-7 * (lorentzian(f, 21.0, 0.01) / lorentzian(21.0, 21.0, 0.01))
-    peaks = find_peaks(f, power, fmin=1, count=5)
-    assert [round(p.frequency, 1) for p in peaks] == [7.3, 21.0]
-    assert [p.frequency for p in find_peaks(f, power, fmin=10, count=5)] == pytest.approx([21.0], abs=0.05)
+def test_phase_collinearity_tells_a_standing_mode_from_noise():
+    rng = np.random.default_rng(0)
+    real = rng.standard_normal((2, 500))
+    assert phase_collinearity(real * np.exp(0.7j)) == pytest.approx(1.0)
+    assert phase_collinearity(real * np.exp(0.7j) + 0.05 * rng.standard_normal((2, 500))) > 0.99
+    noise = rng.standard_normal((2, 500)) + 1j * rng.standard_normal((2, 500))
+    assert phase_collinearity(noise) < 0.05
 
 
-def test_half_power_damping_of_a_lorentzian():
-    f = np.linspace(9, 11, 4001)
-    xi, resolved = half_power_damping(f, lorentzian(f, 10.0, 0.02), 10.0, resolution=0.01)
-    assert resolved and xi == pytest.approx(0.02, rel=0.02)
-    # a peak no wider than the window's own width cannot be measured: an upper bound, flagged
-    xi, resolved = half_power_damping(f, lorentzian(f, 10.0, 0.0005), 10.0, resolution=0.1)
-    assert not resolved and xi >= 0.0005
+def test_modal_fit_of_a_free_decay_reads_frequency_and_damping():
+    """A struck mode (one impulse, then free decay) with sensor noise: the pole fit gives the frequency
+    to 0.05 % and the damping to 5 % from the envelope, far below the 0.2 Hz bin of the 5 s clip."""
+    fps, t = 60.0, 300
+    forces = np.zeros((t, 1))
+    forces[0] = fps
+    q = simulate(np.array([3.07]), np.array([0.02]), forces, 1 / fps)[:, 0, 0]
+    q += 0.01 * q.std() * np.random.default_rng(1).standard_normal(t)
+    fit = fit_mode(q, fps, 3.0, 0.6)
+    assert fit.method == "free decay" and fit.damping_resolved
+    assert fit.frequency == pytest.approx(3.07, rel=5e-4)  # measured: 1e-4
+    assert fit.damping == pytest.approx(0.02, rel=0.05)  # measured: 1.5 %
+    assert fit.frequency_error < 0.01
+
+
+def test_modal_fit_under_random_kicks_is_honest_about_its_uncertainty():
+    """Kicked at random, a mode's frequency is only known to its statistical limit: over 20 clips the
+    error stays within 2.5 reported standard errors, and the damping of a 10 s clip is never claimed
+    resolved below the truth."""
+    fps, t, f0, zeta = 60.0, 600, 2.6, 0.01
+    worst = 0.0
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        forces = 0.05 * rng.standard_normal((t, 1)) + (rng.random((t, 1)) < 1 / fps) * rng.standard_normal((t, 1)) * fps
+        q = simulate(np.array([f0]), np.array([zeta]), forces, 1 / fps)[:, 0, 0]
+        fit = fit_mode(q, fps, f0 * 1.02, 0.5)
+        worst = max(worst, abs(fit.frequency - f0) / fit.frequency_error)
+        assert fit.frequency_error < 0.03 * f0  # measured: at most 2.3 %
+        if not fit.damping_resolved:
+            assert fit.damping >= zeta  # an upper bound is an upper bound
+    assert worst < 2.6, worst  # measured: 2.36
 
 
 def test_rotation_recovers_a_real_shape_and_normalises():

@@ -90,7 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"filter σ as a fraction of the larger frame side (default {DEFAULT_SIGMA}; 0 = off)",
     )
     m.add_argument(
-        "--prominence", type=_nonneg("--prominence"), default=6.0, help="minimum peak prominence, dB (default 6)"
+        "--prominence",
+        type=_nonneg("--prominence"),
+        default=3.0,
+        help="minimum prominence of an automatic peak in the detection spectrum, dB (default 3)",
     )
     m.add_argument("--separation", type=_positive("--separation"), help="minimum peak separation, Hz (default 3 bins)")
     m.add_argument("-o", "--output", default="modes.exr", help="mode file to write (default modes.exr)")
@@ -146,7 +149,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     from .io.mask import read_mask
     from .io.modefile import write_modes
     from .io.plate import Plate
-    from .modes import parse_frequency_list
+    from .peaks import parse_frequency_list
 
     if args.freqs and (args.fmin is not None or args.fmax is not None):
         raise ParameterError("--freqs picks its own frequencies; do not combine it with --fmin/--fmax")
@@ -181,7 +184,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
-    from .modes import mac
+    from .shapes import mac
 
     res = run_demo(args.dir, args.scene)
     if res.render.failed:

@@ -21,11 +21,26 @@ from .errors import ParameterError, PlateError, SelectionError
 from .flow import ContrastFilter, make_flow, upsample
 from .io.modefile import Mode, ModeSet
 from .io.plate import Plate
-from .modes import Peak, find_peaks, half_power_damping, normalize_shape, peaks_for, rotate_to_real
+from .modal_fit import fit_mode, modal_coordinates
+from .peaks import MIN_SNR_DB, SIGNIFICANT, Peak, ShapeTest, candidate_peaks, is_mode, requested_peaks, shadow_of, shape_test
 from .progress import Progress
-from .spectra import SpectralAccumulator, dft_at, frequency_axis, power_spectrum
+from .shapes import normalize_shape, rotate_to_real
+from .spectra import (
+    SpectralAccumulator,
+    _floor_blocks,
+    _interpolate_floor,
+    detection_spectrum,
+    dft_at,
+    frequency_axis,
+    power_spectrum,
+    window,
+)
 
 log = logging.getLogger("vfxmodal")
+
+#: half-power (−3 dB) full width of the rectangular window's main lobe, in bins: the damping bound of a
+#: peak that cannot be fitted
+RECT_HALF_POWER_BINS = 0.886
 
 #: default σ of the contrast-weighted filter, as a fraction of the larger frame dimension
 DEFAULT_SIGMA = 0.03
@@ -45,8 +60,16 @@ class ModeBank:
         Capture frame rate, Hz.
     frequencies, power : ndarray, shape (T // 2 + 1,)
         Frequency axis (Hz) and mask-weighted power spectrum (px²).
+    snr : ndarray, shape (T // 2 + 1,)
+        Detection spectrum (:func:`vfxmodal.spectra.detection_spectrum`), a linear ratio.
+    floor : ndarray of float32, shape (B, h·w)
+        Per-pixel noise floor (multitaper block medians) on ``grid``.
+    weights : ndarray of float32, shape (h·w,)
+        Mask × confidence of each pixel of ``grid``.
     mask : ndarray of float32, shape (H, W)
         Object mask at analysis resolution (all ones without a mask).
+    masked : bool
+        Whether the user gave the mask (shapes are then zero outside it).
     volume : ndarray of float32, shape (T, 2, h·w)
         Filtered displacements on the spectral grid ``grid`` (h, w).
     grid : (int, int)
@@ -65,7 +88,11 @@ class ModeBank:
     fps: float
     frequencies: np.ndarray
     power: np.ndarray
+    snr: np.ndarray
+    floor: np.ndarray
+    weights: np.ndarray
     mask: np.ndarray
+    masked: bool
     volume: np.ndarray
     grid: tuple[int, int]
     shape_grid: tuple[int, int]
@@ -82,14 +109,39 @@ class ModeBank:
         """Frequency resolution fps / T, Hz."""
         return self.fps / self.frames
 
+    def noise_floor(self, frequency: float, grid: tuple[int, int] | None = None) -> np.ndarray:
+        """Each pixel's noise power at ``frequency`` in the units of :func:`dft_at` (px², both components).
 
-def _flow_and_filter(plate: Plate, method: str, sigma_px: float, flow_options: dict):
-    """The displacement estimator against the plate's first frame, and its contrast-weighted filter."""
+        The multitaper floor (unit-energy tapers) is scaled by 4·Σw²/(Σw)², the ratio of the analysis
+        window's noise gain to its amplitude calibration. On another ``grid`` (the second pass's), the
+        floor is resampled to it.
+        """
+        edges = _floor_blocks(self.frames)
+        k = int(round(frequency / self.resolution))
+        f = self.frames // 2 + 1
+        med = self.floor
+        if grid is not None and tuple(grid) != tuple(self.grid):
+            med = np.stack(
+                [cv2.resize(m.reshape(self.grid), (grid[1], grid[0]), interpolation=cv2.INTER_LINEAR).reshape(-1)
+                 for m in med]
+            )
+        row = _interpolate_floor(med, edges, f)[min(max(k, 0), f - 1)]
+        win = window(self.frames)
+        return row * np.float32(4 * (win**2).sum() / win.sum() ** 2)
+
+
+def _flow_and_filter(plate: Plate, method: str, sigma_px: float, flow_options: dict, mask: np.ndarray | None):
+    """The displacement estimator against the plate's first frame, and its contrast-weighted filter.
+
+    With a mask, the filter's weights are zero off the object: it averages the object's motion over
+    the object only and never carries it across the silhouette onto the background.
+    """
     frames = plate.iter_luma()
     reference = next(frames)
     frames.close()
     flow = make_flow(method, reference, **flow_options)
-    filt = ContrastFilter(flow.confidence, sigma_px)
+    weight = flow.confidence if mask is None else flow.confidence * mask
+    filt = ContrastFilter(weight, sigma_px)
     return flow, filt
 
 
@@ -145,6 +197,7 @@ def compute_mode_bank(
     if not 0 <= sigma < 1:
         raise ParameterError(f"sigma: expected a fraction of the frame size in [0, 1), got {sigma!r}")
     h, w = plate.height, plate.width
+    masked = mask is not None
     if mask is None:
         mask = np.ones((h, w), np.float32)
     elif mask.shape != (h, w):
@@ -157,7 +210,7 @@ def compute_mode_bank(
     flow_options = {} if method == "dis" else {"levels": levels, "scales": scales}
     if method == "dis" and (levels is not None or scales is not None):
         raise ParameterError("levels/scales apply to the phase method only")
-    flow, filt = _flow_and_filter(plate, method, sigma_px, flow_options)
+    flow, filt = _flow_and_filter(plate, method, sigma_px, flow_options, mask if masked else None)
     shape_grid = filt.out_shape
     t = plate.frames
     extra = 1
@@ -185,12 +238,16 @@ def compute_mode_bank(
     weights = (cv2.resize(mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) * confidence).reshape(-1)
     freqs = frequency_axis(t, plate.fps)
     power = power_spectrum(volume, weights)
+    snr, floor = detection_spectrum(volume, weights)
     timings = {"setup": t_setup, **timing, "spectrum": time.perf_counter() - t_sp}
     settings = {"method": method, "sigma": float(sigma), "sigmaPixels": float(sigma_px)}
     if method == "phase":
         settings.update(levels=flow.levels, scales=",".join(map(str, flow.scales)))
         flow_options = {"levels": flow.levels, "scales": flow.scales}
-    return ModeBank(plate, plate.fps, freqs, power, mask, volume, grid, shape_grid, settings, flow_options, timings)
+    return ModeBank(
+        plate, plate.fps, freqs, power, snr, floor, weights.astype(np.float32), mask, masked, volume, grid,
+        shape_grid, settings, flow_options, timings,
+    )
 
 
 def check_selection(
@@ -226,79 +283,163 @@ def select_peaks(
     fmax: float | None = None,
     count: int = 5,
     freqs: list[float | tuple[float, float]] | None = None,
-    min_prominence_db: float = 6.0,
+    min_prominence_db: float = 3.0,
     min_separation: float | None = None,
 ) -> list[Peak]:
-    """Pick the modes: automatic peak picking in [fmin, fmax], or the requested frequencies/ranges."""
+    """Pick the modes and fit their frequency and damping (see :mod:`vfxmodal.peaks`, :mod:`vfxmodal.modal_fit`).
+
+    Automatic picking in [fmin, fmax] keeps the ``count`` strongest candidates whose shapes are those
+    of modes and that are not a stronger mode seen again; explicit frequencies and ranges are taken as
+    asked. Returns peaks in ascending frequency.
+    """
     check_selection(bank.fps, fmin, fmax, count, freqs)
     nyq = bank.fps / 2
+    flat = bank.volume.reshape(bank.frames, 2, -1)
     if freqs:
-        peaks = peaks_for(bank.frequencies, bank.power, freqs, min_prominence_db, min_separation)
+        chosen = []
+        for peak in requested_peaks(bank.frequencies, bank.snr, bank.power, freqs):
+            chosen.append((peak, _shape_test(bank, flat, peak)))
     else:
-        peaks = find_peaks(bank.frequencies, bank.power, fmin, fmax, count, min_prominence_db, min_separation)
-    if not peaks:
-        raise SelectionError(
-            f"no spectral peak rises {min_prominence_db:g} dB above its surroundings between "
-            f"{fmin or 0:g} and {fmax if fmax is not None else nyq:g} Hz; check --fps, widen the band, "
-            "or lower the prominence"
+        cands = candidate_peaks(
+            bank.frequencies, bank.snr, bank.power, fmin, fmax, min_prominence_db, min_separation
         )
-    return peaks
+        chosen = []
+        for peak in cands:
+            if len(chosen) == count:
+                break
+            test = _shape_test(bank, flat, peak)
+            why = None if is_mode(test) else f"its moving pixels are not in phase (MPC {test.mpc:.2f})"
+            why = why or shadow_of(peak, test, chosen, bank.resolution)
+            if not why:
+                trial = [(p, t) for p, t in chosen] + [(peak, test)]
+                fitted = _fit(bank, [(Peak(p.frequency, p.bin, p.power), t) for p, t in trial])[-1]
+                if not fitted.frequency_error <= bank.resolution:
+                    why = f"no stable pole (the fitted frequency wanders by ±{fitted.frequency_error:.2g} Hz)"
+            if why:
+                log.info("not a mode: %.4g Hz (%.1f dB over the floor): %s", peak.frequency, peak.snr_db, why)
+                continue
+            chosen.append((peak, test))
+        if not chosen:
+            raise SelectionError(
+                f"no mode found between {fmin or 0:g} and {fmax if fmax is not None else nyq:g} Hz: no spectral "
+                f"peak rises {MIN_SNR_DB:g} dB above the noise floor with pixels moving in phase; check --fps "
+                "(the capture rate), widen the band, or give --freqs"
+            )
+    for peak, test in chosen:
+        peak.mpc, peak.support = test.mpc, test.support
+    _fit(bank, chosen)
+    return sorted((p for p, _ in chosen), key=lambda p: p.frequency)
 
 
-def _damping(bank: ModeBank, peak: Peak, phi: np.ndarray) -> tuple[float, bool]:
-    """Half-power damping from a zero-padded, rectangular-window spectrum of the strongest pixels."""
-    weights = cv2.resize(bank.mask, (bank.grid[1], bank.grid[0]), interpolation=cv2.INTER_AREA).reshape(-1)
-    strength = (np.abs(phi) ** 2).sum(axis=0) * weights
-    top = np.argsort(strength)[::-1][: min(512, int((strength > 0).sum()) or 1)]
-    series = bank.volume[:, :, top].reshape(bank.frames, -1).astype(np.float64)
-    t = np.arange(bank.frames)
-    series -= np.polyval(np.polyfit(t, series, 1), t[:, None]) if bank.frames > 2 else series.mean(0)
-    pad = 8
-    n = pad * bank.frames
-    spec = np.fft.rfft(series, n=n, axis=0)
-    power = (np.abs(spec) ** 2).sum(axis=1)
-    f = np.fft.rfftfreq(n, 1.0 / bank.fps)
-    span = max(6 * bank.resolution, 0.1 * peak.frequency)
-    sel = (f > peak.frequency - span) & (f < peak.frequency + span)
-    return half_power_damping(f[sel], power[sel], peak.frequency, bank.resolution)
+def _shape_test(bank: ModeBank, flat: np.ndarray, peak: Peak) -> ShapeTest:
+    """The shape test at the frequency within ±2 bins of the peak where its most moving pixels move most.
+
+    The detection spectrum's multitaper is 5 bins wide, so its maximum can sit a bin or two from
+    the mode; the analysis window's main lobe is narrower, so the shape is read where it peaks (the
+    peak's ``frequency`` is moved there).
+    """
+    offsets = np.arange(-2.0, 2.01, 0.5) * bank.resolution
+    trial = np.clip(peak.frequency + offsets, bank.resolution, bank.fps / 2)
+    phi = dft_at(flat.reshape(bank.frames, -1), trial, bank.fps).reshape(len(trial), 2, -1)
+    floor = bank.noise_floor(peak.frequency)
+    ratio = (np.abs(phi) ** 2).sum(axis=1) / np.maximum(floor, 1e-30)[None] * (bank.weights > 0)[None]
+    k = max(1, min(ratio.shape[1], max(16, int((bank.weights > 0).sum()) // 500)))
+    best = int(np.argmax(np.partition(ratio, ratio.shape[1] - k, axis=1)[:, -k:].sum(axis=1)))
+    peak.frequency = float(trial[best])
+    return shape_test(phi[best], floor, bank.weights)
+
+
+def _fit(bank: ModeBank, chosen: list[tuple[Peak, ShapeTest]]) -> list[Peak]:
+    """Refine each chosen peak's frequency and damping from its modal coordinate (in place; returns the peaks)."""
+    shapes = []
+    for _, test in chosen:
+        z = test.weighted.reshape(-1).astype(np.complex128)
+        z *= np.exp(-0.5j * np.angle(np.sum(z**2)))
+        shapes.append(z.real)
+    weights = np.concatenate([bank.weights, bank.weights]).astype(np.float32)
+    q = modal_coordinates(bank.volume.reshape(bank.frames, -1), np.stack(shapes), weights)
+    f0 = np.array([p.frequency for p, _ in chosen])
+    for k, (peak, _) in enumerate(chosen):
+        others = np.abs(np.delete(f0, k) - f0[k])
+        half = max(5 * bank.resolution, 0.1 * f0[k])
+        if others.size:
+            half = min(half, 0.45 * float(others.min()))
+        half = max(half, 2 * bank.resolution)
+        fit = fit_mode(q[:, k], bank.fps, f0[k], half)
+        if fit is None:
+            # too short or too flat to fit: the bin, with the honest uncertainty of a bin
+            peak.frequency_error = bank.resolution / 2
+            peak.damping = RECT_HALF_POWER_BINS * bank.resolution / (2 * peak.frequency)
+            peak.damping_resolved = False
+            continue
+        peak.frequency, peak.frequency_error = fit.frequency, fit.frequency_error
+        peak.damping, peak.damping_error, peak.damping_resolved = fit.damping, fit.damping_error, fit.damping_resolved
+    return [p for p, _ in chosen]
 
 
 def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
-    """Shapes of the selected peaks at the plate's analysis resolution, rotated and normalised."""
+    """Shapes of the selected peaks at the plate's analysis resolution, rotated and normalised.
+
+    Each shape is the spectrum of the filtered displacements at the mode's fitted frequency, times a
+    per-pixel Wiener gain 1 − floor/power, so that pixels which do not rise above their own noise at
+    that frequency (flat areas, the frame's border, the rest of the frame) do not carry noise into the
+    shape. With a user mask, the shape is zero off the object.
+    """
     plate = bank.plate
     freqs = np.array([p.frequency for p in peaks])
     t0 = time.perf_counter()
-    phi_grid = dft_at(bank.volume.reshape(bank.frames, -1), freqs, bank.fps).reshape(len(peaks), 2, -1)
+    grid = bank.shape_grid
     if bank.grid != bank.shape_grid:
         # second pass: accumulate just these frequencies on the filter's grid
         s = bank.settings
-        flow, filt = _flow_and_filter(plate, s["method"], s["sigmaPixels"], bank.flow_options)
-        acc = SpectralAccumulator(freqs, plate.frames, plate.fps, 2 * bank.shape_grid[0] * bank.shape_grid[1])
+        flow, filt = _flow_and_filter(
+            plate, s["method"], s["sigmaPixels"], bank.flow_options, bank.mask if bank.masked else None
+        )
+        acc = SpectralAccumulator(freqs, plate.frames, plate.fps, 2 * grid[0] * grid[1])
         for _, f in _stream_fields(plate, flow, filt, "shapes (second pass)"):
             acc.add(f)
-        phi = acc.result().reshape(len(peaks), 2, *bank.shape_grid)
+        phi = acc.result().reshape(len(peaks), 2, -1)
     else:
-        phi = phi_grid.reshape(len(peaks), 2, *bank.grid)
+        phi = dft_at(bank.volume.reshape(bank.frames, -1), freqs, bank.fps).reshape(len(peaks), 2, -1)
     modes = []
     h, w = plate.height, plate.width
     for k, peak in enumerate(peaks):
+        floor = bank.noise_floor(peak.frequency, grid)
+        ratio = (np.abs(phi[k]) ** 2).sum(axis=0) / np.maximum(floor, 1e-30)
+        gain = np.clip(1.0 - SIGNIFICANT / np.maximum(ratio, 1e-30), 0.0, 1.0).astype(np.float32)
         shape = np.empty((h, w, 2), np.complex64)
         for c in range(2):
-            re = upsample(np.ascontiguousarray(phi[k, c].real), (h, w))
-            im = upsample(np.ascontiguousarray(phi[k, c].imag), (h, w))
+            field = (phi[k, c] * gain).reshape(grid)
+            re = upsample(np.ascontiguousarray(field.real), (h, w))
+            im = upsample(np.ascontiguousarray(field.imag), (h, w))
             shape[:, :, c] = re + 1j * im
-        damping, resolved = _damping(bank, peak, phi_grid[k])
+        if bank.masked:
+            shape *= bank.mask[:, :, None]
         shape = rotate_to_real(shape, bank.mask)
         shape, _ = normalize_shape(shape, bank.mask)
-        modes.append(Mode(_f32(peak.frequency), _f32(damping), shape, resolved, _f32(peak.power)))
+        modes.append(
+            Mode(
+                _f32(peak.frequency),
+                _f32(peak.damping),
+                shape,
+                peak.damping_resolved,
+                _f32(peak.power),
+                mpc=_f32(peak.mpc),
+                snr_db=_f32(peak.snr_db),
+                frequency_error=_f32(peak.frequency_error),
+                damping_error=_f32(peak.damping_error),
+            )
+        )
         log.info(
-            "mode %d: %.4g Hz, damping %s%.3g, amplitude %.3g px, %+.1f dB prominence",
+            "mode %d: %.5g ± %.2g Hz, damping %s%.3g, amplitude %.3g px, %.1f dB over the floor, MPC %.2f",
             k,
             peak.frequency,
-            "" if resolved else "<= ",
-            damping,
+            peak.frequency_error,
+            "" if peak.damping_resolved else "<= ",
+            peak.damping,
             np.sqrt(peak.power),
-            peak.prominence_db,
+            peak.snr_db,
+            peak.mpc,
         )
     bank.timings["shapes"] = time.perf_counter() - t0
     attributes = {
@@ -338,7 +479,11 @@ class Analysis:
                     "frequency": m.frequency,
                     "damping": m.damping,
                     "damping_resolved": m.damping_resolved,
+                    "frequency_error": m.frequency_error,
+                    "damping_error": m.damping_error,
                     "power": m.power,
+                    "snr_db": m.snr_db,
+                    "mpc": m.mpc,
                 }
                 for m in self.modeset.modes
             ],
@@ -354,7 +499,7 @@ def extract_modes(
     fmax: float | None = None,
     count: int = 5,
     freqs: list[float | tuple[float, float]] | None = None,
-    min_prominence_db: float = 6.0,
+    min_prominence_db: float = 3.0,
     min_separation: float | None = None,
     levels: int | None = None,
     scales: list[int] | None = None,

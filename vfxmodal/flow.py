@@ -34,8 +34,19 @@ def _upsample2(img: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 
 def _pad_shape(h: int, w: int, levels: int) -> tuple[int, int]:
-    step = 2**levels
-    return -(-h // step) * step, -(-w // step) * step
+    """Frame size plus a mirrored margin of :func:`_margin` on every side, rounded up to a multiple of 2^levels."""
+    step, m = 2**levels, _margin(levels)
+    return -(-(h + 2 * m) // step) * step, -(-(w + 2 * m) // step) * step
+
+
+def _margin(levels: int) -> int:
+    """Mirrored border added around each frame: the coarsest band's wavelength (2^(levels+1) px).
+
+    The pyramid is built with FFTs, which treat the frame as periodic: without a margin the top rows
+    see the bottom rows across a false edge, whose phase flickers with any change in either, and the
+    frame's border "moves" at every frequency the plate has.
+    """
+    return 2 ** (levels + 1)
 
 
 class PhaseFlow:
@@ -75,6 +86,7 @@ class PhaseFlow:
             raise ParameterError(f"flow.scales: expected levels within 0..{levels - 1}, got {scales}")
         self.levels = levels
         self.padded_shape = _pad_shape(h, w, levels)
+        self._m = _margin(levels)
         self.pyramid = SteerablePyramid(self.padded_shape, levels, orientations)
         spec = self.pyramid.spectrum(self._pad(reference))
         self._ref_conj, self._wx, self._wy, self._cx, self._cy, self._inv = {}, {}, {}, {}, {}, {}
@@ -95,7 +107,8 @@ class PhaseFlow:
                 self._inv[s] = _inverse_2x2(m_acc, regularization)
         if m_acc is None:
             raise ParameterError("flow.scales: no level selected")
-        trace = (m_acc[0] + m_acc[2])[:h, :w]
+        m = self._m
+        trace = (m_acc[0] + m_acc[2])[m : m + h, m : m + w]
         self.confidence = (trace / max(float(trace.max()), 1e-30)).astype(np.float32)
 
     def _band_and_gradient(self, spec: np.ndarray, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -120,9 +133,8 @@ class PhaseFlow:
     def _pad(self, frame: np.ndarray) -> np.ndarray:
         h, w = self.frame_shape
         ph, pw = self.padded_shape
-        if (ph, pw) == (h, w):
-            return frame
-        return cv2.copyMakeBorder(frame, 0, ph - h, 0, pw - w, cv2.BORDER_REFLECT_101)
+        m = self._m
+        return cv2.copyMakeBorder(frame, m, ph - h - m, m, pw - w - m, cv2.BORDER_REFLECT_101)
 
     def displacement(self, frame: np.ndarray) -> np.ndarray:
         """Displacement of ``frame`` against the reference.
@@ -160,7 +172,8 @@ class PhaseFlow:
                 inv = self._inv[s]
                 u = -np.stack([inv[0] * acc[0] + inv[1] * acc[1], inv[1] * acc[0] + inv[2] * acc[1]])
         h, w = self.frame_shape
-        return np.ascontiguousarray(u[:, :h, :w], np.float32)
+        m = self._m
+        return np.ascontiguousarray(u[:, m : m + h, m : m + w], np.float32)
 
 
 def _inverse_2x2(m: np.ndarray, regularization: float) -> np.ndarray:

@@ -160,3 +160,79 @@ class SpectralAccumulator:
         e = dft_matrix(self.freqs, self.frames, self.fps).sum(axis=1)  # response of the window to a constant
         phi = self._sum[:k] + 1j * self._sum[k:] - np.outer(e, mean)
         return phi.astype(np.complex64)
+
+
+#: multitaper settings of the detection spectrum: time-half-bandwidth NW (bins) and taper count
+TAPER_NW = 2.0
+TAPER_COUNT = 3
+#: frequency bins per block of the per-pixel noise floor (at least; blocks are F/32 on long clips)
+FLOOR_BLOCK = 16
+
+
+def _floor_blocks(frames: int) -> np.ndarray:
+    """Edges (bins) of the blocks in which a pixel's noise floor is the median of its spectrum."""
+    f = frames // 2 + 1
+    size = max(FLOOR_BLOCK, f // 32)
+    return np.linspace(0, f, max(1, f // size) + 1).astype(int)
+
+
+def _interpolate_floor(medians: np.ndarray, edges: np.ndarray, f: int) -> np.ndarray:
+    """Per-pixel floor (F, n) from block medians (B, n), interpolated in log between block centres."""
+    centres = (edges[:-1] + edges[1:] - 1) / 2
+    pos = np.interp(np.arange(f), centres, np.arange(len(centres)))
+    i0 = np.floor(pos).astype(int)
+    i1 = np.minimum(i0 + 1, len(centres) - 1)
+    a = (pos - i0)[:, None].astype(np.float32)
+    lm = np.log(np.maximum(medians, np.float32(1e-30)))
+    return np.exp((1 - a) * lm[i0] + a * lm[i1])
+
+
+def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """Localised signal-to-noise spectrum: how far the pixels that move most at each frequency rise
+    above their own noise floor.
+
+    Each pixel's power is a multitaper estimate (Thomson; ``TAPER_COUNT`` DPSS tapers of half
+    bandwidth ``TAPER_NW`` bins: sidelobes below −40 dB, so a strong mode does not leak onto its
+    neighbours' frequencies, and 12 degrees of freedom per bin, so a randomly kicked mode's peak does not
+    wander or split), divided by that pixel's noise floor (the median of its spectrum over blocks of
+    ≥ 16 bins, interpolated). At each frequency the statistic is the mean ratio over the ``k``
+    highest pixels of the mask (k = max(16, n/500)): a mode that moves 2 % of the frame stands as high
+    as one that moves all of it, and a weak mode 20 dB under a strong one elsewhere in the image is
+    not hidden by it, which a mean over the mask cannot give.
+
+    Parameters
+    ----------
+    volume : ndarray of float32, shape (T, C, N)
+    weights : ndarray, shape (N,)
+        Pixels with weight > 0 take part.
+
+    Returns
+    -------
+    snr : ndarray of float64, shape (T // 2 + 1,)
+        Ratio (linear) of the k most moving pixels' power to their floors.
+    floor_medians : ndarray of float32, shape (B, N)
+        Per-pixel block medians of the multitaper power (px²), for later reference.
+    """
+    t, _, n = volume.shape
+    f = t // 2 + 1
+    tapers = scipy.signal.windows.dpss(t, TAPER_NW, TAPER_COUNT).astype(np.float32)
+    edges = _floor_blocks(t)
+    idx = np.flatnonzero(weights > 0)
+    k = max(1, min(len(idx), max(16, len(idx) // 500)))
+    top = np.zeros((f, 0), np.float32)
+    medians = np.zeros((len(edges) - 1, n), np.float32)
+    for start in range(0, len(idx), chunk):
+        sel = idx[start : start + chunk]
+        block = volume[:, :, sel].astype(np.float32)
+        block -= block.mean(axis=0, keepdims=True)
+        power = np.zeros((f, len(sel)), np.float32)
+        for taper in tapers:
+            spec = scipy.fft.rfft(block * taper[:, None, None], axis=0, workers=WORKERS)
+            power += (spec.real**2 + spec.imag**2).sum(axis=1)
+        power /= len(tapers)
+        med = np.stack([np.median(power[a:b], axis=0) for a, b in zip(edges[:-1], edges[1:], strict=True)])
+        medians[:, sel] = med
+        ratio = power / _interpolate_floor(med, edges, f)
+        both = np.concatenate([top, ratio], axis=1)
+        top = np.partition(both, both.shape[1] - k, axis=1)[:, -k:] if both.shape[1] > k else both
+    return top.mean(axis=1).astype(np.float64), medians

@@ -223,15 +223,23 @@ def _modal_coordinates(
     """Modal coordinates (frames, K) starting at rest, each mode peaking at its amplitude.
 
     ``tap``: an impulse at frame 0 (the object is struck, as in the paper's Wireman) plus a weak
-    ambient force; ``ambient``: broadband random forcing only (every mode a Lorentzian peak).
+    ambient force; ``ambient``: broadband random forcing only (every mode a Lorentzian peak);
+    ``kicks``: random impulses of random sign and size at random times (about two a second per mode,
+    about one a second per mode, as wind gusts or footsteps give), over a weak broadband force: the periodogram's highest bin
+    wanders, as it does in operational modal analysis.
     """
     k = len(freqs)
     forces = rng.standard_normal((frames, k))
     if excitation == "tap":
         forces *= 0.02
         forces[0] += 1.0 / (1.0 / fps)  # unit impulse over the first step
+    elif excitation == "kicks":
+        forces *= 0.05
+        kicks = rng.random((frames, k)) < 1.0 / fps
+        forces += kicks * rng.standard_normal((frames, k)) * fps
+        forces *= (2 * np.pi * freqs)[None, :]
     elif excitation != "ambient":
-        raise ValueError(f"excitation: expected 'tap' or 'ambient', got {excitation!r}")
+        raise ValueError(f"excitation: expected 'tap', 'ambient' or 'kicks', got {excitation!r}")
     if excitation == "tap":
         # scale the forcing of each mode so the impulse responses have comparable size
         forces *= (2 * np.pi * freqs)[None, :]
@@ -290,8 +298,15 @@ def two_bar_scene(
 
 
 def write_video(path: str | os.PathLike, scene: SyntheticScene, quality: str = "mp4v") -> str:
-    """Encode the scene as a lossy MPEG-4 video (the compression real footage has)."""
+    """Encode the scene as lossy video (the compression real footage has).
+
+    ``quality`` is an OpenCV fourcc (``"mp4v"``: MPEG-4 part 2, 12-frame GOP) or ``"h264-crfN"``:
+    H.264 through PyAV's libx264 at constant rate factor N (18 is visually lossless, 23 is x264's
+    default and a phone's or a web delivery's typical quality).
+    """
     path = os.fspath(path)
+    if quality.startswith("h264-crf"):
+        return _write_h264(path, scene, int(quality[len("h264-crf") :]))
     writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*quality), scene.fps, (scene.width, scene.height))
     if not writer.isOpened():
         raise RuntimeError(f"{path}: OpenCV cannot encode {quality!r} video here")
@@ -300,6 +315,22 @@ def write_video(path: str | os.PathLike, scene: SyntheticScene, quality: str = "
             writer.write(cv2.cvtColor(scene.render_u8(t), cv2.COLOR_RGB2BGR))
     finally:
         writer.release()
+    return path
+
+
+def _write_h264(path: str, scene: SyntheticScene, crf: int) -> str:
+    import av
+
+    with av.open(path, "w") as container:
+        stream = container.add_stream("libx264", rate=int(round(scene.fps)))
+        stream.width, stream.height, stream.pix_fmt = scene.width, scene.height, "yuv420p"
+        stream.options = {"crf": str(crf), "preset": "medium"}
+        for t in range(scene.frames):
+            frame = av.VideoFrame.from_ndarray(scene.render_u8(t), format="rgb24")
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
     return path
 
 
@@ -354,3 +385,23 @@ def robot_sprite(path: str | os.PathLike, size: int = 36) -> str:
         cv2.circle(img, (cx, size - 7), 6, (40, 40, 40, 255), -1, cv2.LINE_AA)
     cv2.imwrite(os.fspath(path), img)
     return os.fspath(path)
+
+
+def ambient_bar_scene(frames: int = 540, fps: float = 60.0, seed: int = 21) -> SyntheticScene:
+    """A bar kicked at random (ambient excitation) in three bending modes of very different size:
+    2.2 Hz at 1 px, 6.1 Hz at 0.3 px and 10.8 Hz at 0.15 px at the tip, 9 s at 60 fps."""
+    modes = [(2.2, 0.01, 1.0), (6.1, 0.006, 0.3), (10.8, 0.004, 0.2)]
+    bar = Bar(x0=0.1 * 384, x1=0.88 * 384, y=0.45 * 216, thickness=0.15 * 216, modes=modes)
+    return SyntheticScene(384, 216, frames, fps, [bar], 0.004, seed, "kicks")
+
+
+def ambient_two_bar_scene(frames: int = 600, fps: float = 60.0, seed: int = 22) -> SyntheticScene:
+    """Two independent bars kicked at random, 10 s at 60 fps: the upper one rings at 1.9 Hz (1.2 px at
+    the tip) and 5.3 Hz (0.3 px), the shorter lower one at 2.6 Hz with 0.12 px, 20 dB under its
+    neighbour in frequency."""
+    w, h = 320, 240
+    bars = [
+        Bar(0.08 * w, 0.9 * w, 0.3 * h, 0.13 * h, [(1.9, 0.01, 1.2), (5.3, 0.006, 0.3)]),
+        Bar(0.08 * w, 0.7 * w, 0.72 * h, 0.13 * h, [(2.6, 0.01, 0.2)], color=(0.5, 0.9, 0.45)),
+    ]
+    return SyntheticScene(w, h, frames, fps, bars, 0.004, seed, "kicks")

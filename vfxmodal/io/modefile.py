@@ -11,9 +11,12 @@ Contract (read by acceptance checks; keep it exactly):
 * the full resolution of the plate, unless the analysis used a ROI or a downscale; those are
   recorded as ``vfxmodal/roi`` (``X,Y,W,H`` in source pixels) and ``vfxmodal/downscale``.
 
-Extra attributes: ``vfxmodal/dampingResolved`` (1 or 0; 0 means the peak was narrower than the
-frequency resolution and ``damping`` is an upper bound), ``vfxmodal/power`` (px², mean squared
-amplitude in the mask), ``vfxmodal/version`` and the analysis settings.
+Extra attributes: ``vfxmodal/dampingResolved`` (1 or 0; 0 means the decay could not be measured
+from this clip and ``damping`` is an upper bound), ``vfxmodal/power`` (px², mean squared
+amplitude in the mask), the quality figures ``vfxmodal/frequencyError`` (Hz) and
+``vfxmodal/dampingError`` (standard errors of the modal fit), ``vfxmodal/snr`` (dB over the noise
+floor of the pixels that move most) and ``vfxmodal/mpc`` (modal phase collinearity, 0–1),
+``vfxmodal/version`` and the analysis settings.
 """
 
 from __future__ import annotations
@@ -46,6 +49,12 @@ class Mode:
         Whether the spectral peak was wide enough to measure the damping.
     power : float
         Mean squared displacement amplitude inside the mask at this frequency, px².
+    mpc : float
+        Modal phase collinearity of the pixels that move significantly (1: a standing mode; noise ≪ 1).
+    snr_db : float
+        How far the pixels that move most rise above their noise floor at this frequency, dB.
+    frequency_error, damping_error : float
+        Standard errors of the modal fit (Hz, and as a damping ratio); NaN when unknown.
     """
 
     frequency: float
@@ -53,6 +62,10 @@ class Mode:
     shape: np.ndarray
     damping_resolved: bool = True
     power: float = 0.0
+    mpc: float = float("nan")
+    snr_db: float = float("nan")
+    frequency_error: float = float("nan")
+    damping_error: float = float("nan")
 
 
 @dataclass
@@ -117,6 +130,7 @@ def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
             "vfxmodal/dampingResolved": int(bool(m.damping_resolved)),
             "vfxmodal/power": float(m.power),
             "vfxmodal/downscale": float(modeset.downscale),
+            **{key: float(getattr(m, name)) for key, name in _QUALITY.items() if np.isfinite(getattr(m, name))},
         }
         if modeset.roi:
             header["vfxmodal/roi"] = str(modeset.roi)
@@ -175,6 +189,7 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
                 shape=shape,
                 damping_resolved=bool(hdr.get("vfxmodal/dampingResolved", 1)),
                 power=float(hdr.get("vfxmodal/power", 0.0)),
+                **{name: float(hdr[key]) for key, name in _QUALITY.items() if key in hdr},
             )
         )
         if i == 0:
@@ -193,4 +208,11 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
     return ModeSet(modes=modes, fps=fps, roi=roi, downscale=downscale, attributes=attrs)
 
 
-_PER_MODE = {"vfxmodal/dampingResolved", "vfxmodal/power", "vfxmodal/roi", "vfxmodal/downscale"}
+#: per-mode quality figures: header attribute → Mode field
+_QUALITY = {
+    "vfxmodal/mpc": "mpc",
+    "vfxmodal/snr": "snr_db",
+    "vfxmodal/frequencyError": "frequency_error",
+    "vfxmodal/dampingError": "damping_error",
+}
+_PER_MODE = {"vfxmodal/dampingResolved", "vfxmodal/power", "vfxmodal/roi", "vfxmodal/downscale", *_QUALITY}

@@ -1,0 +1,256 @@
+"""Mode selection (paper §4.2–4.3): which spectral peaks are modes of something in the image.
+
+Automatic picking works on the localised signal-to-noise spectrum of
+:func:`vfxmodal.spectra.detection_spectrum` and then looks at each candidate's shape:
+
+1. **Candidates** are local maxima of that spectrum that rise ``min_prominence_db`` above their
+   surroundings and ``MIN_SNR_DB`` above the noise floor of the pixels that move most.
+2. **Shape test.** A real mode moves some part of the image coherently: the pixels that rise
+   significantly above their own floor at that frequency (``SIGNIFICANT`` × the floor) reach their
+   extremes together, so their complex coefficients are collinear (:func:`~vfxmodal.shapes.phase_collinearity`
+   ≥ ``MIN_MPC``). Noise, codec flicker and the beating of a lossy encoder's frame types are not.
+3. **Shadows.** A candidate more than ``DYNAMIC_RANGE_DB`` below the strongest accepted mode, one whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or
+   that sits at 2×, 3× or 4× a stronger mode's frequency on the same pixels, is that mode seen again
+   (a peak split by random excitation, a harmonic of the flow's non-linearity), not a mode of its own.
+4. **Ranking.** Accepted modes are ranked by power (the mean squared amplitude in the mask), so
+   ``count=1`` gives the strongest mode.
+
+Explicit frequencies take the strongest bin near each; explicit ranges take the strongest peak
+inside each range; neither is tested: the user has said where the modes are.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+
+from .errors import ParameterError, SelectionError
+from .shapes import mac, phase_collinearity
+
+#: a candidate must rise this far above the noise floor of the pixels that move most (dB)
+MIN_SNR_DB = 9.0
+#: a pixel takes part in a candidate's shape tests when its power is this many times its floor
+SIGNIFICANT = 4.0
+#: fewest significant pixels that make a shape
+MIN_PIXELS = 8
+#: phase collinearity a mode's significant pixels must reach
+MIN_MPC = 0.8
+#: MAC with a stronger accepted mode above which a candidate is that mode again
+SHADOW_MAC = 0.8
+#: a candidate this far (dB of mask power) below the strongest accepted mode is not reported: the flow's
+#: non-linearity and a lossy codec's artefacts of a mode's motion sit 30–50 dB below it
+DYNAMIC_RANGE_DB = 40.0
+#: energy overlap with a stronger mode at a multiple of its frequency above which a candidate is its harmonic
+HARMONIC_OVERLAP = 0.5
+
+
+@dataclass
+class Peak:
+    """A selected mode before its shape is written.
+
+    Attributes
+    ----------
+    frequency : float
+        Natural frequency, Hz (refined by :mod:`vfxmodal.modal_fit` when the shapes are read).
+    bin : int
+        Index of the FFT bin the peak was found at.
+    power : float
+        Mean squared amplitude inside the mask at that bin, px².
+    snr_db : float
+        How far the pixels that move most at this frequency rise above their noise floor, dB.
+    prominence_db : float
+        How far the peak stands above its surroundings in the detection spectrum, dB.
+    mpc : float
+        Modal phase collinearity of the significant pixels, in [0, 1] (NaN until measured).
+    support : float
+        Fraction of the mask's pixels that move significantly at this frequency.
+    requested : bool
+        Whether the user asked for this frequency or range (no tests applied).
+    frequency_error, damping, damping_error, damping_resolved
+        The modal fit's results (see :func:`vfxmodal.modal_fit.fit_mode`).
+    """
+
+    frequency: float
+    bin: int
+    power: float
+    snr_db: float = float("nan")
+    prominence_db: float = float("nan")
+    mpc: float = float("nan")
+    support: float = float("nan")
+    requested: bool = False
+    frequency_error: float = float("nan")
+    damping: float = float("nan")
+    damping_error: float = float("nan")
+    damping_resolved: bool = False
+
+
+def parse_frequency_list(text: str) -> list[float | tuple[float, float]]:
+    """Parse ``"64,128"`` or ``"60-70,120"`` into frequencies (Hz) and (low, high) ranges."""
+    items: list[float | tuple[float, float]] = []
+    for raw in str(text).split(","):
+        part = raw.strip()
+        if not part:
+            continue
+        m = re.fullmatch(r"([0-9.]+)\s*-\s*([0-9.]+)", part)
+        try:
+            if m:
+                lo, hi = float(m.group(1)), float(m.group(2))
+                if not 0 <= lo < hi:
+                    raise ValueError
+                items.append((lo, hi))
+            else:
+                f = float(part)
+                if not f > 0:
+                    raise ValueError
+                items.append(f)
+        except ValueError:
+            raise ParameterError(
+                f"freqs: expected frequencies in Hz or ranges like 60-70, separated by commas; got {part!r}"
+            ) from None
+    if not items:
+        raise ParameterError(f"freqs: no frequency given in {text!r}")
+    return items
+
+
+def band_bins(freqs: np.ndarray, fmin: float | None, fmax: float | None) -> tuple[int, int]:
+    """First and last bin searched in [fmin, fmax] (never the 3 bins nearest DC, where drift lives)."""
+    df = float(freqs[1] - freqs[0])
+    lo = max(3, int(np.ceil((fmin or 0.0) / df - 1e-9)))
+    hi = min(len(freqs) - 1, int(np.floor((fmax if fmax is not None else freqs[-1]) / df + 1e-9)))
+    if hi - lo < 2:
+        raise SelectionError(
+            f"the band {fmin or 0:g}-{fmax if fmax is not None else freqs[-1]:g} Hz holds fewer than 3 frequency "
+            f"bins (resolution {df:.4g} Hz); widen it or use a longer clip"
+        )
+    return lo, hi
+
+
+def candidate_peaks(
+    freqs: np.ndarray,
+    snr: np.ndarray,
+    power: np.ndarray,
+    fmin: float | None = None,
+    fmax: float | None = None,
+    min_prominence_db: float = 3.0,
+    min_separation: float | None = None,
+) -> list[Peak]:
+    """Local maxima of the detection spectrum that pass the prominence and SNR tests, strongest first.
+
+    Parameters
+    ----------
+    freqs, snr, power : ndarray, shape (F,)
+        Frequency axis (Hz, uniform from 0), detection spectrum (linear ratio) and mask power (px²).
+    min_separation : float, optional
+        Closest two candidates may be, Hz (default 3 bins; closer maxima within the multitaper's 4-bin
+        bandwidth are one peak split by noise, and the shadow test merges them).
+    """
+    from .spectra import TAPER_NW
+
+    lo, hi = band_bins(freqs, fmin, fmax)
+    df = float(freqs[1] - freqs[0])
+    db = 10 * np.log10(np.maximum(snr, 1e-30))
+    distance = max(1, int(round((min_separation or (2 * TAPER_NW - 1) * df) / df)))
+    idx, props = scipy.signal.find_peaks(db[lo : hi + 1], prominence=min_prominence_db, distance=distance)
+    out = [
+        Peak(float(freqs[lo + i]), int(lo + i), float(power[lo + i]), float(db[lo + i]), float(p))
+        for i, p in zip(idx, props["prominences"], strict=True)
+        if db[lo + i] >= MIN_SNR_DB
+    ]
+    return sorted(out, key=lambda p: -p.power)
+
+
+def requested_peaks(
+    freqs: np.ndarray, snr: np.ndarray, power: np.ndarray, requests: list[float | tuple[float, float]]
+) -> list[Peak]:
+    """Peaks for explicit requests, with no prominence or shape test.
+
+    A frequency F takes the strongest bin (mask power) within ±max(2 bins, 1 % of F); a range takes the
+    local maximum of the detection spectrum that rises highest above the noise floor inside it (its
+    strongest bin if it has no interior maximum).
+    """
+    df = float(freqs[1] - freqs[0])
+    db = 10 * np.log10(np.maximum(snr, 1e-30))
+    out: list[Peak] = []
+    for req in requests:
+        if isinstance(req, tuple):
+            lo = max(1, int(np.ceil(req[0] / df - 1e-9)))
+            hi = min(len(freqs) - 1, int(np.floor(req[1] / df + 1e-9)))
+            if hi < lo:
+                raise SelectionError(f"freqs: the range {req[0]:g}-{req[1]:g} Hz holds no frequency bin "
+                                     f"(resolution {df:.4g} Hz)")
+            seg = db[lo : hi + 1]
+            inner = [i for i in range(1, len(seg) - 1) if seg[i] >= seg[i - 1] and seg[i] >= seg[i + 1]]
+            k = lo + (max(inner, key=lambda i: seg[i]) if inner else int(np.argmax(seg)))
+        else:
+            half = max(2 * df, 0.01 * req)
+            lo, hi = max(1, int(np.floor((req - half) / df))), min(len(freqs) - 1, int(np.ceil((req + half) / df)))
+            k = lo + int(np.argmax(power[lo : hi + 1]))
+        out.append(Peak(float(freqs[k]), k, float(power[k]), float(db[k]), requested=True))
+    unique = {p.bin: p for p in out}
+    return sorted(unique.values(), key=lambda p: p.frequency)
+
+
+@dataclass
+class ShapeTest:
+    """What a candidate's shape on the analysis grid says about it (see :func:`shape_test`)."""
+
+    mpc: float
+    support: float
+    pixels: int
+    gain: np.ndarray  # (N,) Wiener gain 1 − floor/power, clipped to [0, 1]
+    weighted: np.ndarray  # (2, N) shape × gain: the part of it that rises above the noise
+
+
+def shape_test(phi: np.ndarray, floor: np.ndarray, weights: np.ndarray) -> ShapeTest:
+    """Coherence of a candidate shape over the pixels that move significantly at its frequency.
+
+    Parameters
+    ----------
+    phi : ndarray of complex, shape (2, N)
+        The candidate's spectrum at every pixel (px, amplitude-scaled).
+    floor : ndarray, shape (N,)
+        Each pixel's noise power at that frequency in the same units (px²).
+    weights : ndarray, shape (N,)
+        Mask weight; pixels with 0 are ignored.
+    """
+    energy = (np.abs(phi) ** 2).sum(axis=0)
+    ratio = energy / np.maximum(floor, 1e-30)
+    inside = weights > 0
+    sig = inside & (ratio >= SIGNIFICANT)
+    gain = np.clip(1.0 - SIGNIFICANT / np.maximum(ratio, 1e-30), 0.0, 1.0) * inside
+    weighted = phi * gain[None].astype(np.float32)
+    # collinearity of the pixels that move most (those the detection spectrum looked at)
+    k = max(MIN_PIXELS, int(inside.sum()) // 500)
+    top = np.flatnonzero(sig)
+    top = top[np.argsort(ratio[top])[::-1][:k]]
+    mpc = phase_collinearity(phi[:, top]) if len(top) >= MIN_PIXELS else 0.0
+    return ShapeTest(mpc, float(sig.sum() / max(1, inside.sum())), int(sig.sum()), gain, weighted)
+
+
+def is_mode(test: ShapeTest) -> bool:
+    """Whether a candidate's shape is that of a mode (enough coherent pixels)."""
+    return test.pixels >= MIN_PIXELS and test.mpc >= MIN_MPC
+
+
+def shadow_of(candidate: Peak, test: ShapeTest, accepted: list[tuple[Peak, ShapeTest]], resolution: float) -> str | None:
+    """Why ``candidate`` is a stronger accepted mode seen again, or None when it is a mode of its own."""
+    e = (np.abs(test.weighted) ** 2).sum(axis=0)
+    strongest = max((p.power for p, _ in accepted), default=0.0)
+    if strongest > 0 and candidate.power < strongest * 10 ** (-DYNAMIC_RANGE_DB / 10):
+        return f"{10 * np.log10(strongest / max(candidate.power, 1e-300)):.0f} dB below the strongest mode"
+    for peak, other in accepted:
+        if peak.power < candidate.power:
+            continue
+        m = mac(test.weighted, other.weighted)
+        if m >= SHADOW_MAC:
+            return f"its shape repeats the {peak.frequency:.4g} Hz mode's (MAC {m:.2f})"
+        eo = (np.abs(other.weighted) ** 2).sum(axis=0)
+        overlap = float(np.sqrt(e * eo).sum() / max(np.sqrt(e.sum() * eo.sum()), 1e-30))
+        for n in (2, 3, 4):
+            tol = max(1.5 * resolution, 0.01 * n * peak.frequency)
+            if abs(candidate.frequency - n * peak.frequency) <= tol and overlap >= HARMONIC_OVERLAP:
+                return f"{n}× the {peak.frequency:.4g} Hz mode on the same pixels (a harmonic)"
+    return None
