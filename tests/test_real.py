@@ -19,11 +19,23 @@ def tine_motion(shape):
     return shape[40:340, 45:70, 0].real.mean(), shape[40:340, 95:125, 0].real.mean()
 
 
+def border_density(shape, edges="tblr", width=8):
+    """Energy density of a shape in the outer ``width`` px of the given edges, over its frame average."""
+    e = (np.abs(shape) ** 2).sum(-1)
+    band = np.zeros(e.shape, bool)
+    for side in edges:
+        band[{"t": np.s_[:width], "b": np.s_[-width:], "l": np.s_[:, :width], "r": np.s_[:, -width:]}[side]] = True
+    return float(e[band].mean() / e.mean())
+
+
 def test_64hz_fork_within_0_3_percent_with_tines_in_antiphase(real_dir):
     plate = Plate(real_dir / "tuningfork_64hz_1000fps.mp4", fps=1000, frames="1-1000", roi=TINES_ROI)
     modes = extract_modes(plate, fmin=20, count=3).modeset.modes
     fund = min(modes, key=lambda m: abs(m.frequency - 64.03))
-    assert abs(fund.frequency - 64.03) / 64.03 < 0.003
+    assert abs(fund.frequency - 64.03) / 64.03 < 0.0005  # measured 64.038 Hz (0.01 %)
+    # the 128 and 192 Hz harmonics and the tines' 436 Hz line repeat the fundamental's shape: not modes
+    assert len(modes) == 1
+    assert border_density(fund.shape) < 0.7  # measured 0.62
     assert fund.power == max(m.power for m in modes)  # the fundamental dominates
     left, right = tine_motion(fund.shape)
     assert left * right < 0 and min(abs(left), abs(right)) > 0.2  # opposite and both moving
@@ -47,6 +59,38 @@ def test_aliased_128hz_fork_at_250fps(real_dir):
 
 def string_energy(shape, rows, cols=(140, 190)):
     return float((np.abs(shape[rows[0] : rows[1], cols[0] : cols[1]]) ** 2).sum(-1).mean())
+
+
+def test_guitar_strings_found_with_default_settings(real_dir):
+    """No mask, no frequency list: the E, A and D strings are the modes between 60 and 200 Hz (the E
+    string's 162 Hz harmonic is not), and each sits on its own string, away from the frame's edges."""
+    plate = Plate(real_dir / "guitar.mp4", fps=600)
+    modes = extract_modes(plate, fmin=60, fmax=200).modeset.modes
+    assert [m.frequency for m in modes] == pytest.approx([81.0, 108.5, 143.2], abs=1.0)  # measured 81.0/108.1/142.8
+    e, a, d = modes
+    e_rows, a_rows, d_rows = (38, 52), (54, 64), (70, 80)
+    # between bridge and sound hole (measured: E 0.54 vs A 0.17 and D 0; A 0.022 vs E 0 and D 0.0027)
+    assert string_energy(e.shape, e_rows) > 2 * max(string_energy(e.shape, a_rows), string_energy(e.shape, d_rows))
+    assert string_energy(a.shape, a_rows) > 2 * max(string_energy(a.shape, e_rows), string_energy(a.shape, d_rows))
+    # the D string barely moves near the bridge: its mode lies over the sound hole, on the D string's rows
+    ey, ex = np.unravel_index(np.argmax((np.abs(d.shape) ** 2).sum(-1)), d.shape.shape[:2])
+    assert 230 <= ex <= 340 and 70 <= ey <= 95, (ex, ey)
+    for m in modes:
+        assert m.mpc > 0.95
+        # top, bottom and bridge side: the strings leave the frame on the right, where they do move
+        assert border_density(m.shape, "tbl") < 0.05, (m.frequency, border_density(m.shape, "tbl"))  # measured ≤ 0.0004
+
+
+def test_guitar_ranges_take_the_strongest_peak_in_each(real_dir):
+    plate = Plate(real_dir / "guitar.mp4", fps=600)
+    modes = extract_modes(plate, freqs=[(76, 86), (103, 114), (137, 149)]).modeset.modes
+    assert [m.frequency for m in modes] == pytest.approx([81.0, 108.5, 143.2], abs=1.0)
+
+
+def test_drum_membrane_with_default_settings(real_dir):
+    plate = Plate(real_dir / "drum.mp4", fps=1900)
+    modes = extract_modes(plate).modeset.modes
+    assert min(abs(m.frequency - 77.0) for m in modes) < 1.2  # measured 76.0 Hz (SOURCES: 77.0 at 4.2 Hz bins)
 
 
 def test_guitar_strings_each_mode_on_its_string(real_dir):

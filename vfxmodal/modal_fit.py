@@ -182,7 +182,14 @@ def _fit_once(q: np.ndarray, fps: float, frequency: float, half_band: float) -> 
     method = "correlation"
     sigma, sigma_se = np.nan, np.nan
     if len(env) > 8 and env.max() > 0:
-        keep = env > 0.05 * env.max()
+        # from the envelope's peak (a strike) until it meets the noise it decays into
+        start = int(np.argmax(env))
+        tail = float(np.median(env[-max(4, len(env) // 10) :]))
+        level = max(0.05 * env.max(), 2 * tail) if 2 * tail < 0.5 * env.max() else 0.05 * env.max()
+        keep = (env > level) & (np.arange(len(env)) >= start)
+        below = np.flatnonzero(~keep[start:])
+        if below.size:
+            keep[start + below[0] :] = False
         tt = (np.arange(edge, t - edge) / fps)[keep]
         if keep.sum() > 8:
             _, b, se, r2 = _line(tt, np.log(env[keep]), np.ones(keep.sum()), corr_len)

@@ -31,7 +31,7 @@ from .errors import ParameterError, SelectionError
 from .shapes import mac, phase_collinearity
 
 #: a candidate must rise this far above the noise floor of the pixels that move most (dB)
-MIN_SNR_DB = 9.0
+MIN_SNR_DB = 8.0
 #: a pixel takes part in a candidate's shape tests when its power is this many times its floor
 SIGNIFICANT = 4.0
 #: fewest significant pixels that make a shape

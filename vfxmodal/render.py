@@ -76,12 +76,27 @@ class ModalBasis:
         x0, y0 = min(int(x), w - 2), min(int(y), h - 2)
         fx, fy = x - x0, y - y0
         s = self.shapes
-        return (
+        value = (
             (1 - fx) * (1 - fy) * s[:, y0, x0]
             + fx * (1 - fy) * s[:, y0, x0 + 1]
             + (1 - fx) * fy * s[:, y0 + 1, x0]
             + fx * fy * s[:, y0 + 1, x0 + 1]
         )
+        # a point on the object's silhouette or just off it (a rider's wheels, a finger on an edge) acts
+        # on the nearest pixel that moves: shapes read with a mask are zero off the object
+        r = CONTACT_RADIUS
+        ya, yb, xa, xb = max(0, y0 - r), min(h, y0 + r + 2), max(0, x0 - r), min(w, x0 + r + 2)
+        energy = (np.abs(s[:, ya:yb, xa:xb]) ** 2).sum(axis=(0, 3))
+        top = float(energy.max(initial=0.0))
+        if top > 0 and float((np.abs(value) ** 2).sum()) < 1e-3 * top:
+            iy, ix = np.nonzero(energy >= 1e-3 * top)
+            j = int(np.argmin((iy + ya - y) ** 2 + (ix + xa - x) ** 2))
+            value = s[:, iy[j] + ya, ix[j] + xa]
+        return value
+
+
+#: how far (px) a force point off every shape's support looks for the object it touches
+CONTACT_RADIUS = 6
 
 
 @numba.njit(cache=True, parallel=True, fastmath={"reassoc", "contract"})  # no "nsz": keep -0 vs +0 exact
