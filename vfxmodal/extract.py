@@ -22,7 +22,17 @@ from .flow import ContrastFilter, make_flow, upsample
 from .io.modefile import Mode, ModeSet
 from .io.plate import Plate
 from .modal_fit import fit_mode, modal_coordinates
-from .peaks import MIN_SNR_DB, SIGNIFICANT, Peak, ShapeTest, candidate_peaks, is_mode, requested_peaks, shadow_of, shape_test
+from .peaks import (
+    MIN_SNR_DB,
+    SIGNIFICANT,
+    Peak,
+    ShapeTest,
+    candidate_peaks,
+    is_mode,
+    requested_peaks,
+    shadow_of,
+    shape_test,
+)
 from .progress import Progress
 from .shapes import normalize_shape, rotate_to_real
 from .spectra import (
@@ -122,8 +132,10 @@ class ModeBank:
         med = self.floor
         if grid is not None and tuple(grid) != tuple(self.grid):
             med = np.stack(
-                [cv2.resize(m.reshape(self.grid), (grid[1], grid[0]), interpolation=cv2.INTER_LINEAR).reshape(-1)
-                 for m in med]
+                [
+                    cv2.resize(m.reshape(self.grid), (grid[1], grid[0]), interpolation=cv2.INTER_LINEAR).reshape(-1)
+                    for m in med
+                ]
             )
         row = _interpolate_floor(med, edges, f)[min(max(k, 0), f - 1)]
         win = window(self.frames)
@@ -245,8 +257,21 @@ def compute_mode_bank(
         settings.update(levels=flow.levels, scales=",".join(map(str, flow.scales)))
         flow_options = {"levels": flow.levels, "scales": flow.scales}
     return ModeBank(
-        plate, plate.fps, freqs, power, snr, floor, weights.astype(np.float32), mask, masked, volume, grid,
-        shape_grid, settings, flow_options, timings,
+        plate,
+        plate.fps,
+        freqs,
+        power,
+        snr,
+        floor,
+        weights.astype(np.float32),
+        mask,
+        masked,
+        volume,
+        grid,
+        shape_grid,
+        settings,
+        flow_options,
+        timings,
     )
 
 
@@ -300,9 +325,7 @@ def select_peaks(
         for peak in requested_peaks(bank.frequencies, bank.snr, bank.power, freqs):
             chosen.append((peak, _shape_test(bank, flat, peak)))
     else:
-        cands = candidate_peaks(
-            bank.frequencies, bank.snr, bank.power, fmin, fmax, min_prominence_db, min_separation
-        )
+        cands = candidate_peaks(bank.frequencies, bank.snr, bank.power, fmin, fmax, min_prominence_db, min_separation)
         chosen = []
         for peak in cands:
             if len(chosen) == count:

@@ -81,7 +81,7 @@ def modal_coordinates(volume: np.ndarray, shapes: np.ndarray, weights: np.ndarra
     q : ndarray of float64, shape (T, K)
     """
     wp = (shapes * weights[None]).astype(np.float32)  # (K, M)
-    gram = (wp.astype(np.float64) @ shapes.T.astype(np.float64))
+    gram = wp.astype(np.float64) @ shapes.T.astype(np.float64)
     gram += np.eye(len(gram)) * 1e-9 * max(float(np.trace(gram)), 1e-30)
     proj = volume @ wp.T  # (T, K)
     return np.linalg.solve(gram, proj.T.astype(np.float64)).T

@@ -9,8 +9,9 @@ Automatic picking works on the localised signal-to-noise spectrum of
    significantly above their own floor at that frequency (``SIGNIFICANT`` × the floor) reach their
    extremes together, so their complex coefficients are collinear (:func:`~vfxmodal.shapes.phase_collinearity`
    ≥ ``MIN_MPC``). Noise, codec flicker and the beating of a lossy encoder's frame types are not.
-3. **Shadows.** A candidate more than ``DYNAMIC_RANGE_DB`` below the strongest accepted mode, one whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or
-   that sits at 2×, 3× or 4× a stronger mode's frequency on the same pixels, is that mode seen again
+3. **Shadows.** A candidate more than ``DYNAMIC_RANGE_DB`` below the strongest accepted mode, one
+   whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or that sits at 2×, 3× or 4×
+   a stronger mode's frequency on the same pixels, is that mode seen again
    (a peak split by random excitation, a harmonic of the flow's non-linearity), not a mode of its own.
 4. **Ranking.** Accepted modes are ranked by power (the mean squared amplitude in the mask), so
    ``count=1`` gives the strongest mode.
@@ -179,8 +180,9 @@ def requested_peaks(
             lo = max(1, int(np.ceil(req[0] / df - 1e-9)))
             hi = min(len(freqs) - 1, int(np.floor(req[1] / df + 1e-9)))
             if hi < lo:
-                raise SelectionError(f"freqs: the range {req[0]:g}-{req[1]:g} Hz holds no frequency bin "
-                                     f"(resolution {df:.4g} Hz)")
+                raise SelectionError(
+                    f"freqs: the range {req[0]:g}-{req[1]:g} Hz holds no frequency bin (resolution {df:.4g} Hz)"
+                )
             seg = db[lo : hi + 1]
             inner = [i for i in range(1, len(seg) - 1) if seg[i] >= seg[i - 1] and seg[i] >= seg[i + 1]]
             k = lo + (max(inner, key=lambda i: seg[i]) if inner else int(np.argmax(seg)))
@@ -235,7 +237,9 @@ def is_mode(test: ShapeTest) -> bool:
     return test.pixels >= MIN_PIXELS and test.mpc >= MIN_MPC
 
 
-def shadow_of(candidate: Peak, test: ShapeTest, accepted: list[tuple[Peak, ShapeTest]], resolution: float) -> str | None:
+def shadow_of(
+    candidate: Peak, test: ShapeTest, accepted: list[tuple[Peak, ShapeTest]], resolution: float
+) -> str | None:
     """Why ``candidate`` is a stronger accepted mode seen again, or None when it is a mode of its own."""
     e = (np.abs(test.weighted) ** 2).sum(axis=0)
     strongest = max((p.power for p, _ in accepted), default=0.0)

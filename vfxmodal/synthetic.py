@@ -224,8 +224,8 @@ def _modal_coordinates(
 
     ``tap``: an impulse at frame 0 (the object is struck, as in the paper's Wireman) plus a weak
     ambient force; ``ambient``: broadband random forcing only (every mode a Lorentzian peak);
-    ``kicks``: random impulses of random sign and size at random times (about two a second per mode,
-    about one a second per mode, as wind gusts or footsteps give), over a weak broadband force: the periodogram's highest bin
+    ``kicks``: random impulses of random sign and size at random times (about one a second per mode,
+    as wind gusts or footsteps give), over a weak broadband force: the periodogram's highest bin
     wanders, as it does in operational modal analysis.
     """
     k = len(freqs)
