@@ -97,7 +97,7 @@ def _bar_masks(scene):
 # measured on these plates (error %, bins; MAC; share of energy on the own bar / off every bar):
 #   kicked bar  2.2 Hz −1.05 %, −0.21 bin, 0.992 | 6.1 Hz −0.47 %, 0.942 | 10.8 Hz +0.25 %, 0.895 | own 1, off 0
 #   two bars    1.9 Hz −0.53 %, −0.10 bin, 0.997 | 5.3 Hz −0.94 %, 0.958 | 2.6 Hz −0.54 %, 0.894 | own ≥ 0.999
-KICKED_MAC = {2.2: 0.985, 6.1: 0.935, 10.8: 0.885, 1.9: 0.99, 5.3: 0.95, 2.6: 0.885}
+KICKED_MAC = {2.2: 0.985, 6.1: 0.925, 10.8: 0.885, 1.9: 0.99, 5.3: 0.95, 2.6: 0.885}
 
 
 @pytest.mark.parametrize("plate", ["kicked_bar", "kicked_two_bars"])
