@@ -48,6 +48,6 @@ def kicked_bar(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def kicked_two_bars(tmp_path_factory):
-    """Two independent bars kicked at random (1.9 + 5.3 Hz, and a 2.6 Hz one 24 dB weaker), 10 s, H.264 CRF 20."""
+    """Two independent bars kicked at random (1.9 + 5.3 Hz, and a 2.6 Hz one 20 dB weaker), 10 s, H.264 CRF 20."""
     scene = ambient_two_bar_scene()
     return scene, write_video(tmp_path_factory.mktemp("kicked2") / "two.mp4", scene, "h264-crf20")

@@ -369,6 +369,8 @@ def _shape_test(bank: ModeBank, flat: np.ndarray, peak: Peak) -> ShapeTest:
     k = max(1, min(ratio.shape[1], max(16, int((bank.weights > 0).sum()) // 500)))
     best = int(np.argmax(np.partition(ratio, ratio.shape[1] - k, axis=1)[:, -k:].sum(axis=1)))
     peak.frequency = float(trial[best])
+    w = bank.weights
+    peak.power = float((np.abs(phi[best]) ** 2).sum(axis=0) @ w / max(float(w.sum()), 1e-30))
     return shape_test(phi[best], floor, bank.weights)
 
 

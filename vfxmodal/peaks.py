@@ -10,8 +10,8 @@ Automatic picking works on the localised signal-to-noise spectrum of
    extremes together, so their complex coefficients are collinear (:func:`~vfxmodal.shapes.phase_collinearity`
    ≥ ``MIN_MPC``). Noise, codec flicker and the beating of a lossy encoder's frame types are not.
 3. **Shadows.** A candidate more than ``DYNAMIC_RANGE_DB`` below the strongest accepted mode, one
-   whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or that sits at 2×, 3× or 4×
-   a stronger mode's frequency on the same pixels, is that mode seen again
+   whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or that sits at n× (n = 2–6)
+   a stronger mode's frequency on the same pixels and ≥ 5·(n − 1) dB under it, is that mode seen again
    (a peak split by random excitation, a harmonic of the flow's non-linearity), not a mode of its own.
 4. **Ranking.** Accepted modes are ranked by power (the mean squared amplitude in the mask), so
    ``count=1`` gives the strongest mode.
@@ -44,8 +44,12 @@ SHADOW_MAC = 0.8
 #: a candidate this far (dB of mask power) below the strongest accepted mode is not reported: the flow's
 #: non-linearity and a lossy codec's artefacts of a mode's motion sit 30–50 dB below it
 DYNAMIC_RANGE_DB = 40.0
-#: energy overlap with a stronger mode at a multiple of its frequency above which a candidate is its harmonic
+#: share of a candidate's energy on a stronger mode's pixels above which, at a multiple of that mode's
+#: frequency, it is its harmonic
 HARMONIC_OVERLAP = 0.5
+#: dB per order by which a harmonic lies under its mode at least (2×: 5 dB, 3×: 10 dB, ... 6×: 25 dB), so
+#: that a real mode near an integer multiple and not much weaker (a bar's 10.8 Hz beside 5 × 2.18) stays
+HARMONIC_DB_PER_ORDER = 5.0
 
 
 @dataclass
@@ -155,9 +159,11 @@ def candidate_peaks(
     db = 10 * np.log10(np.maximum(snr, 1e-30))
     distance = max(1, int(round((min_separation or (2 * TAPER_NW - 1) * df) / df)))
     idx, props = scipy.signal.find_peaks(db[lo : hi + 1], prominence=min_prominence_db, distance=distance)
+    # the multitaper maximum can sit up to 2 bins from the line: rank by the strongest bin around it
+    near = [float(power[max(0, lo + i - 2) : lo + i + 3].max()) for i in idx]
     out = [
-        Peak(float(freqs[lo + i]), int(lo + i), float(power[lo + i]), float(db[lo + i]), float(p))
-        for i, p in zip(idx, props["prominences"], strict=True)
+        Peak(float(freqs[lo + i]), int(lo + i), near[j], float(db[lo + i]), float(p))
+        for j, (i, p) in enumerate(zip(idx, props["prominences"], strict=True))
         if db[lo + i] >= MIN_SNR_DB
     ]
     return sorted(out, key=lambda p: -p.power)
@@ -251,10 +257,16 @@ def shadow_of(
         m = mac(test.weighted, other.weighted)
         if m >= SHADOW_MAC:
             return f"its shape repeats the {peak.frequency:.4g} Hz mode's (MAC {m:.2f})"
-        eo = (np.abs(other.weighted) ** 2).sum(axis=0)
-        overlap = float(np.sqrt(e * eo).sum() / max(np.sqrt(e.sum() * eo.sum()), 1e-30))
-        for n in (2, 3, 4):
+        # share of the candidate's energy on the pixels where the stronger mode rises above its noise
+        overlap = float(e[other.gain > 0].sum() / max(float(e.sum()), 1e-30))
+        below = 10 * np.log10(peak.power / max(candidate.power, 1e-300))
+        for n in range(2, 7):
             tol = max(1.5 * resolution, 0.01 * n * peak.frequency)
-            if abs(candidate.frequency - n * peak.frequency) <= tol and overlap >= HARMONIC_OVERLAP:
+            # a non-linearity's n-th harmonic is weaker the higher n: ≥ 5·(n − 1) dB under its mode
+            if (
+                abs(candidate.frequency - n * peak.frequency) <= tol
+                and overlap >= HARMONIC_OVERLAP
+                and below >= HARMONIC_DB_PER_ORDER * (n - 1)
+            ):
                 return f"{n}× the {peak.frequency:.4g} Hz mode on the same pixels (a harmonic)"
     return None

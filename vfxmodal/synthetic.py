@@ -396,12 +396,12 @@ def ambient_bar_scene(frames: int = 540, fps: float = 60.0, seed: int = 21) -> S
 
 
 def ambient_two_bar_scene(frames: int = 600, fps: float = 60.0, seed: int = 22) -> SyntheticScene:
-    """Two independent bars kicked at random, 10 s at 60 fps: the upper one rings at 1.9 Hz (1.2 px at
+    """Two independent bars kicked at random, 10 s at 60 fps: the upper one rings at 1.9 Hz (1.6 px at
     the tip) and 5.3 Hz (0.3 px), the shorter lower one at 2.6 Hz with 0.12 px, 20 dB under its
     neighbour in frequency."""
     w, h = 320, 240
     bars = [
-        Bar(0.08 * w, 0.9 * w, 0.3 * h, 0.13 * h, [(1.9, 0.01, 1.2), (5.3, 0.006, 0.3)]),
+        Bar(0.08 * w, 0.9 * w, 0.3 * h, 0.13 * h, [(1.9, 0.01, 1.6), (5.3, 0.006, 0.3)]),
         Bar(0.08 * w, 0.7 * w, 0.72 * h, 0.13 * h, [(2.6, 0.01, 0.2)], color=(0.5, 0.9, 0.45)),
     ]
     return SyntheticScene(w, h, frames, fps, bars, 0.004, seed, "kicks")
