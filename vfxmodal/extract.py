@@ -479,6 +479,11 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
     return ModeSet(modes, plate.fps_fraction, str(plate.roi) if plate.roi else None, plate.downscale, attributes)
 
 
+def _finite(v: float) -> float | None:
+    """JSON has no NaN: an unknown figure is null."""
+    return float(v) if np.isfinite(v) else None
+
+
 def _f32(v: float) -> float:
     """The value a 32-bit EXR float attribute will hold, so the JSON summary and the file agree."""
     return float(np.float32(v))
@@ -504,11 +509,11 @@ class Analysis:
                     "frequency": m.frequency,
                     "damping": m.damping,
                     "damping_resolved": m.damping_resolved,
-                    "frequency_error": m.frequency_error,
-                    "damping_error": m.damping_error,
+                    "frequency_error": _finite(m.frequency_error),
+                    "damping_error": _finite(m.damping_error),
                     "power": m.power,
-                    "snr_db": m.snr_db,
-                    "mpc": m.mpc,
+                    "snr_db": _finite(m.snr_db),
+                    "mpc": _finite(m.mpc),
                 }
                 for m in self.modeset.modes
             ],
