@@ -34,9 +34,17 @@ def _upsample2(img: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 
 def _pad_shape(h: int, w: int, levels: int) -> tuple[int, int]:
-    """Frame size plus a mirrored margin of :func:`_margin` on every side, rounded up to a multiple of 2^levels."""
+    """Frame size plus a mirrored margin of :func:`_margin` on every side, rounded up to a multiple of
+    2^levels whose FFT is fast (no large prime factor: 484 + 12 = 496 = 16·31 costs a third more than 512)."""
     step, m = 2**levels, _margin(levels)
-    return -(-(h + 2 * m) // step) * step, -(-(w + 2 * m) // step) * step
+
+    def fast(n: int) -> int:
+        k = -(-n // step)
+        while scipy.fft.next_fast_len(k) != k:
+            k += 1
+        return k * step
+
+    return fast(h + 2 * m), fast(w + 2 * m)
 
 
 def _margin(levels: int) -> int:

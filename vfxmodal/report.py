@@ -60,35 +60,55 @@ def _label(img: np.ndarray, text: str, height: int) -> np.ndarray:
 
 
 def spectrum_plot(analysis: Analysis, path: str) -> None:
-    """Power spectrum (dB, px²) with the selected peaks marked and labelled, as a PNG."""
+    """Two panels as a PNG: the power in the mask (dB, px²) and the detection spectrum the peaks are
+    picked on (dB over the noise floor of the pixels that move most, with the picking threshold), the
+    selected modes marked and labelled on both."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .peaks import MIN_SNR_DB
+
     bank = analysis.bank
     f = bank.frequencies[1:]
-    db = 10 * np.log10(np.maximum(bank.power[1:], 1e-300))
-    fig, ax = plt.subplots(figsize=(10, 4), dpi=110)
-    ax.plot(f, db, lw=0.8, color="#2b6cb0")
+    power_db = 10 * np.log10(np.maximum(bank.power[1:], 1e-300))
+    snr_db = 10 * np.log10(np.maximum(bank.snr[1:], 1e-300))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), dpi=110, sharex=True)
+    top.plot(f, power_db, lw=0.8, color="#2b6cb0")
+    bottom.plot(f, snr_db, lw=0.8, color="#2f855a")
+    bottom.axhline(MIN_SNR_DB, color="#718096", lw=0.8, ls="--")
+    bottom.annotate(
+        "picking threshold",
+        (bank.fps / 2, MIN_SNR_DB),
+        xytext=(-4, 3),
+        textcoords="offset points",
+        ha="right",
+        fontsize=7,
+        color="#718096",
+    )
     for k, mode in enumerate(analysis.modeset.modes):
-        p = 10 * np.log10(max(mode.power, 1e-300))
-        ax.plot([mode.frequency], [p], "v", color="#c53030", ms=7)
-        ax.annotate(
-            f"{k}: {mode.frequency:.4g} Hz",
-            (mode.frequency, p),
-            textcoords="offset points",
-            xytext=(4, 6),
-            fontsize=8,
-            color="#c53030",
-        )
-    ax.set_xlabel(
+        i = int(round(mode.frequency / bank.resolution))
+        for ax, curve in ((top, power_db), (bottom, snr_db)):
+            y = float(curve[min(max(i - 1, 0), len(curve) - 1)])
+            ax.plot([mode.frequency], [y], "v", color="#c53030", ms=7)
+            ax.annotate(
+                f"{k}: {mode.frequency:.4g} Hz",
+                (mode.frequency, y),
+                textcoords="offset points",
+                xytext=(4, 6),
+                fontsize=8,
+                color="#c53030",
+            )
+    bottom.set_xlabel(
         f"frequency (Hz)   —   {bank.fps:g} fps capture, {bank.frames} frames, resolution {bank.resolution:.3g} Hz"
     )
-    ax.set_ylabel("power in mask (dB re 1 px²)")
-    ax.set_xlim(0, bank.fps / 2)
-    ax.grid(alpha=0.3)
-    ax.set_title(os.path.basename(bank.plate.path))
+    top.set_ylabel("power in mask (dB re 1 px²)")
+    bottom.set_ylabel("over the noise floor (dB)")
+    bottom.set_xlim(0, bank.fps / 2)
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    top.set_title(os.path.basename(bank.plate.path))
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -102,9 +122,9 @@ def write_report(analysis: Analysis, folder: str) -> list[str]:
     csv = os.path.join(folder, "spectrum.csv")
     np.savetxt(
         csv,
-        np.column_stack([analysis.bank.frequencies, analysis.bank.power]),
+        np.column_stack([analysis.bank.frequencies, analysis.bank.power, 10 * np.log10(analysis.bank.snr)]),
         delimiter=",",
-        header="frequency_hz,power_px2",
+        header="frequency_hz,power_px2,snr_db",
         comments="",
         fmt="%.9g",
     )
