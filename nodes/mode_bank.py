@@ -12,6 +12,7 @@ class ModeBank(NodeType):
     doc = "Streams the plate once: flow, filter, and the power spectrum inside the mask (paper §4.1)."
     inputs = {"flow": Input("flow", "how to measure the displacements")}
     output = "bank"
+    version = 2  # 2: detection spectrum, noise floor, mask-aware filter (cache entries of 1 are not reused)
     persist = True
 
     def compute(self, ctx):

@@ -19,6 +19,7 @@ class Selector(NodeType):
         "prominence": Param("float", 3.0, "minimum prominence of an automatic peak", units="dB"),
     }
     output = "modes"
+    version = 2  # 2: shape tests, pole fit, quality figures (cache entries of 1 are not reused)
     persist = True
 
     def compute(self, ctx):
