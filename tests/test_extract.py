@@ -143,3 +143,19 @@ def test_ranges_take_the_strongest_peak_inside_each(bar):
     scene, path = bar
     modes = extract_modes(Plate(path, fps=scene.fps), mask=scene.mask, freqs=[(1.5, 4.0), (9.0, 13.0)]).modeset.modes
     assert [round(m.frequency, 1) for m in modes] == [2.5, 11.0]
+
+
+def test_a_still_plate_has_no_modes(tmp_path):
+    """Sensor noise over a textured still frame is not a mode of anything: one clear error, no mode file."""
+    import cv2
+
+    from vfxmodal.errors import SelectionError
+    from vfxmodal.synthetic import band_limited_texture
+
+    rng = np.random.default_rng(0)
+    tex = 0.5 + 0.15 * band_limited_texture((108, 192), rng)
+    for i in range(120):
+        frame = np.clip(tex + 0.004 * rng.standard_normal(tex.shape), 0, 1)
+        cv2.imwrite(str(tmp_path / f"s.{1001 + i:04d}.png"), (frame * 255).astype(np.uint8))
+    with pytest.raises(SelectionError, match="no mode found"):
+        extract_modes(Plate(str(tmp_path / "s.####.png"), fps=60))
