@@ -37,10 +37,9 @@ from .progress import Progress
 from .shapes import normalize_shape, rotate_to_real
 from .spectra import (
     SpectralAccumulator,
-    _floor_blocks,
-    _interpolate_floor,
     detection_spectrum,
     dft_at,
+    floor_at,
     frequency_axis,
     power_spectrum,
     window,
@@ -126,18 +125,9 @@ class ModeBank:
         window's noise gain to its amplitude calibration. On another ``grid`` (the second pass's), the
         floor is resampled to it.
         """
-        edges = _floor_blocks(self.frames)
-        k = int(round(frequency / self.resolution))
-        f = self.frames // 2 + 1
-        med = self.floor
+        row = floor_at(self.floor, self.frames, int(round(frequency / self.resolution)))
         if grid is not None and tuple(grid) != tuple(self.grid):
-            med = np.stack(
-                [
-                    cv2.resize(m.reshape(self.grid), (grid[1], grid[0]), interpolation=cv2.INTER_LINEAR).reshape(-1)
-                    for m in med
-                ]
-            )
-        row = _interpolate_floor(med, edges, f)[min(max(k, 0), f - 1)]
+            row = cv2.resize(row.reshape(self.grid), (grid[1], grid[0]), interpolation=cv2.INTER_LINEAR).reshape(-1)
         win = window(self.frames)
         return row * np.float32(4 * (win**2).sum() / win.sum() ** 2)
 

@@ -176,6 +176,20 @@ def _floor_blocks(frames: int) -> np.ndarray:
     return np.linspace(0, f, max(1, f // size) + 1).astype(int)
 
 
+def floor_at(medians: np.ndarray, frames: int, k: int) -> np.ndarray:
+    """Each pixel's noise floor (n,) at bin ``k`` from the block medians (B, n) of
+    :func:`detection_spectrum` (multitaper power of unit-energy tapers, px²)."""
+    edges = _floor_blocks(frames)
+    f = frames // 2 + 1
+    centres = (edges[:-1] + edges[1:] - 1) / 2
+    pos = float(np.interp(min(max(k, 0), f - 1), centres, np.arange(len(centres))))
+    i0 = int(np.floor(pos))
+    i1 = min(i0 + 1, len(centres) - 1)
+    a = np.float32(pos - i0)
+    lm = np.log(np.maximum(medians[[i0, i1]], np.float32(1e-30)))
+    return np.exp((1 - a) * lm[0] + a * lm[1])
+
+
 def _interpolate_floor(medians: np.ndarray, edges: np.ndarray, f: int) -> np.ndarray:
     """Per-pixel floor (F, n) from block medians (B, n), interpolated in log between block centres."""
     centres = (edges[:-1] + edges[1:] - 1) / 2
