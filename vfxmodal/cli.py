@@ -52,7 +52,10 @@ def _add_plate_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", help="frame range to analyse, e.g. 1001-1200 (video frames count from 1)")
     p.add_argument("--roi", help="region of interest X,Y,W,H in plate pixels")
     p.add_argument("--downscale", type=_positive("--downscale"), default=1.0, help="shrink factor >= 1 (default 1)")
-    p.add_argument("--mask", help="PNG the size of the plate, white where the object is (default: whole frame)")
+    p.add_argument(
+        "--mask",
+        help="PNG the size of the plate, white where the object is; shapes are zero outside it (default: whole frame)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
