@@ -24,7 +24,6 @@ from .io.plate import Plate
 from .modal_fit import fit_mode, modal_coordinates
 from .peaks import (
     MIN_SNR_DB,
-    SIGNIFICANT,
     Peak,
     ShapeTest,
     candidate_peaks,
@@ -32,6 +31,7 @@ from .peaks import (
     requested_peaks,
     shadow_of,
     shape_test,
+    wiener_gain,
 )
 from .progress import Progress
 from .shapes import normalize_shape, rotate_to_real
@@ -366,11 +366,7 @@ def _shape_test(bank: ModeBank, flat: np.ndarray, peak: Peak) -> ShapeTest:
 
 def _fit(bank: ModeBank, chosen: list[tuple[Peak, ShapeTest]]) -> list[Peak]:
     """Refine each chosen peak's frequency and damping from its modal coordinate (in place; returns the peaks)."""
-    shapes = []
-    for _, test in chosen:
-        z = test.weighted.reshape(-1).astype(np.complex128)
-        z *= np.exp(-0.5j * np.angle(np.sum(z**2)))
-        shapes.append(z.real)
+    shapes = [rotate_to_real(test.weighted).real.reshape(-1) for _, test in chosen]
     weights = np.concatenate([bank.weights, bank.weights]).astype(np.float32)
     q = modal_coordinates(bank.volume.reshape(bank.frames, -1), np.stack(shapes), weights)
     f0 = np.array([p.frequency for p, _ in chosen])
@@ -421,7 +417,7 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
     for k, peak in enumerate(peaks):
         floor = bank.noise_floor(peak.frequency, grid)
         ratio = (np.abs(phi[k]) ** 2).sum(axis=0) / np.maximum(floor, 1e-30)
-        gain = np.clip(1.0 - SIGNIFICANT / np.maximum(ratio, 1e-30), 0.0, 1.0).astype(np.float32)
+        gain = wiener_gain(ratio)
         shape = np.empty((h, w, 2), np.complex64)
         for c in range(2):
             field = (phi[k, c] * gain).reshape(grid)

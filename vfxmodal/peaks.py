@@ -201,6 +201,12 @@ def requested_peaks(
     return sorted(unique.values(), key=lambda p: p.frequency)
 
 
+def wiener_gain(ratio: np.ndarray) -> np.ndarray:
+    """Per-pixel gain 1 − SIGNIFICANT/ratio in [0, 1] for power/floor ``ratio``: pixels that do not rise
+    significantly above their own noise carry nothing into a shape."""
+    return np.clip(1.0 - SIGNIFICANT / np.maximum(ratio, 1e-30), 0.0, 1.0).astype(np.float32)
+
+
 @dataclass
 class ShapeTest:
     """What a candidate's shape on the analysis grid says about it (see :func:`shape_test`)."""
@@ -228,7 +234,7 @@ def shape_test(phi: np.ndarray, floor: np.ndarray, weights: np.ndarray) -> Shape
     ratio = energy / np.maximum(floor, 1e-30)
     inside = weights > 0
     sig = inside & (ratio >= SIGNIFICANT)
-    gain = np.clip(1.0 - SIGNIFICANT / np.maximum(ratio, 1e-30), 0.0, 1.0) * inside
+    gain = wiener_gain(ratio) * inside
     weighted = phi * gain[None].astype(np.float32)
     # collinearity of the pixels that move most (those the detection spectrum looked at)
     k = max(MIN_PIXELS, int(inside.sum()) // 500)

@@ -176,29 +176,28 @@ def _floor_blocks(frames: int) -> np.ndarray:
     return np.linspace(0, f, max(1, f // size) + 1).astype(int)
 
 
+def _floor_weights(frames: int, bins: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each bin, the two floor blocks around it and the weight of the second (log interpolation
+    between block centres)."""
+    edges = _floor_blocks(frames)
+    centres = (edges[:-1] + edges[1:] - 1) / 2
+    pos = np.interp(bins, centres, np.arange(len(centres)))
+    i0 = np.floor(pos).astype(int)
+    return i0, np.minimum(i0 + 1, len(centres) - 1), (pos - i0).astype(np.float32)
+
+
+def _interpolate_floor(medians: np.ndarray, frames: int, bins: np.ndarray) -> np.ndarray:
+    """Per-pixel floor (len(bins), n) from block medians (B, n)."""
+    i0, i1, a = _floor_weights(frames, bins)
+    lm = np.log(np.maximum(medians, np.float32(1e-30)))
+    return np.exp((1 - a[:, None]) * lm[i0] + a[:, None] * lm[i1])
+
+
 def floor_at(medians: np.ndarray, frames: int, k: int) -> np.ndarray:
     """Each pixel's noise floor (n,) at bin ``k`` from the block medians (B, n) of
     :func:`detection_spectrum` (multitaper power of unit-energy tapers, px²)."""
-    edges = _floor_blocks(frames)
-    f = frames // 2 + 1
-    centres = (edges[:-1] + edges[1:] - 1) / 2
-    pos = float(np.interp(min(max(k, 0), f - 1), centres, np.arange(len(centres))))
-    i0 = int(np.floor(pos))
-    i1 = min(i0 + 1, len(centres) - 1)
-    a = np.float32(pos - i0)
-    lm = np.log(np.maximum(medians[[i0, i1]], np.float32(1e-30)))
-    return np.exp((1 - a) * lm[0] + a * lm[1])
-
-
-def _interpolate_floor(medians: np.ndarray, edges: np.ndarray, f: int) -> np.ndarray:
-    """Per-pixel floor (F, n) from block medians (B, n), interpolated in log between block centres."""
-    centres = (edges[:-1] + edges[1:] - 1) / 2
-    pos = np.interp(np.arange(f), centres, np.arange(len(centres)))
-    i0 = np.floor(pos).astype(int)
-    i1 = np.minimum(i0 + 1, len(centres) - 1)
-    a = (pos - i0)[:, None].astype(np.float32)
-    lm = np.log(np.maximum(medians, np.float32(1e-30)))
-    return np.exp((1 - a) * lm[i0] + a * lm[i1])
+    k = min(max(k, 0), frames // 2)
+    return _interpolate_floor(medians, frames, np.array([k]))[0]
 
 
 def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
@@ -246,7 +245,7 @@ def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 409
         power /= len(tapers)
         med = np.stack([np.median(power[a:b], axis=0) for a, b in zip(edges[:-1], edges[1:], strict=True)])
         medians[:, sel] = med
-        ratio = power / _interpolate_floor(med, edges, f)
+        ratio = power / _interpolate_floor(med, t, np.arange(f))
         both = np.concatenate([top, ratio], axis=1)
         top = np.partition(both, both.shape[1] - k, axis=1)[:, -k:] if both.shape[1] > k else both
     return top.mean(axis=1).astype(np.float64), medians
