@@ -5,9 +5,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from vfxmodal.colour import srgb_to_linear
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.render import Image, ModalBasis
+from vfxmodal.kinds import Image
+from vfxmodal.render import ModalBasis
 
 
 def load_element(path: str) -> np.ndarray:
@@ -22,7 +24,7 @@ def load_element(path: str) -> np.ndarray:
     elif img.shape[2] == 3:
         img = np.dstack([img, np.ones(img.shape[:2], np.float32)])
     rgb = img[:, :, 2::-1]
-    rgb = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+    rgb = srgb_to_linear(rgb)
     a = img[:, :, 3:4]
     return np.ascontiguousarray(np.dstack([rgb * a, a]), np.float32)
 
@@ -63,6 +65,15 @@ class Attach(NodeType):
     }
     output = "image"
     per_frame = True
+
+    def check(self, chk):
+        p = chk.params
+        if p["point"] is None and not chk.connected("track"):
+            chk.problem("point", "give a path (point) or connect a track")
+        if p["start"] is not None and p["end"] is not None and p["end"] < p["start"]:
+            chk.problem("end", f"frame {p['end']} is before start {p['start']}")
+        if cv2.imread(p["element"], cv2.IMREAD_UNCHANGED) is None:
+            chk.problem("element", f"{p['element']}: cannot read this image (an RGBA PNG)")
 
     def compute(self, ctx):
         bg = ctx.input("image")

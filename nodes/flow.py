@@ -2,20 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from vfxmodal.extract import DEFAULT_SIGMA
 from vfxmodal.graph import Input, NodeType, Param
-
-
-@dataclass
-class FlowSpec:
-    clip: object
-    method: str
-    sigma: float
-    frames: str | None
-    mask: str | None
-    levels: int | None
+from vfxmodal.kinds import FlowSpec
 
 
 class Flow(NodeType):
@@ -27,12 +16,46 @@ class Flow(NodeType):
     inputs = {"plate": Input("clip", "the footage to analyse")}
     params = {
         "method": Param("choice", "phase", "phase or dis", choices=("phase", "dis")),
-        "sigma": Param("float", DEFAULT_SIGMA, "filter σ as a fraction of the larger frame side (0 = off)"),
+        "sigma": Param(
+            "float", DEFAULT_SIGMA, "filter σ as a fraction of the larger frame side (0 = off)", min=0, max=0.5
+        ),
         "frames": Param("str", None, "plate frames to analyse, e.g. 1-1000 (default: all)"),
         "mask": Param("path", None, "PNG the size of the plate, white on the object"),
-        "levels": Param("int", None, "pyramid scales (phase; default: up to 4)"),
+        "levels": Param("int", None, "pyramid scales (phase; default: up to 4)", min=1, max=8),
     }
     output = "flow"
+
+    def facts(self, chk):
+        plate = chk.facts("plate")
+        rng = chk.params["frames"]
+        if rng and plate:
+            from vfxmodal.errors import VfxmodalError
+            from vfxmodal.io.plate import parse_frame_range
+
+            try:
+                first, last = parse_frame_range(rng)
+            except VfxmodalError as exc:
+                chk.problem("frames", str(exc).removeprefix("frames: "))
+                return {}
+            lo, hi = plate["frames"]
+            if first < lo or last > hi:
+                chk.problem("frames", f"{first}-{last} is outside the plate's frames {lo}-{hi}")
+                return {}
+            return {**plate, "frames": (first, last)}
+        return plate
+
+    def check(self, chk):
+        facts = chk.own_facts()
+        if facts and facts["frames"][1] - facts["frames"][0] + 1 < 16:
+            chk.problem(
+                "frames", f"{facts['frames'][1] - facts['frames'][0] + 1} frames; modal analysis needs at least 16"
+            )
+        if chk.params["mask"] and facts:
+            import cv2
+
+            m = cv2.imread(chk.params["mask"], cv2.IMREAD_GRAYSCALE)
+            if m is None:
+                chk.problem("mask", f"{chk.params['mask']}: cannot read this image")
 
     def compute(self, ctx):
         return FlowSpec(

@@ -7,7 +7,7 @@ import scipy.ndimage as ndi
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.simulate import ForceSource
+from vfxmodal.kinds import ForceSource
 
 
 class ForceTrack(NodeType):
@@ -23,7 +23,7 @@ class ForceTrack(NodeType):
         "kind": Param("choice", "force", "force, impulse or pull", choices=("force", "impulse", "pull")),
         "point": Param("vec2", None, "where the force acts, plate pixels [x, y] (y down)", units="px", keyframe=True),
         "points": Param("points", None, "several points sharing this force (instead of point)", units="px"),
-        "direction": Param("vec2", [0.0, 1.0], "direction [dx, dy] (normalised; y down)", keyframe=True),
+        "direction": Param("vec2", [0.0, 1.0], "direction [dx, dy] (normalised; y down)", keyframe=True, nonzero=True),
         "strength": Param("float", 1.0, "force: px/s² per unit mass; impulse: px/s; pull: px (or px/s)", keyframe=True),
         "at": Param("frames", None, "frame(s) of an impulse, the first frame of a pull or of a force", units="frames"),
         "release": Param("int", None, "frame a pull lets go or a force stops (default: never)", units="frames"),
@@ -40,19 +40,46 @@ class ForceTrack(NodeType):
             "(direction and strength follow the track's motion)",
             choices=("none", "position", "displacement", "velocity"),
         ),
-        "gain": Param("float", 1.0, "strength per px (displacement) or per px/s (velocity) of the track"),
-        "smoothing": Param("float", 0.0, "Gaussian smoothing of the followed motion", units="frames"),
+        "gain": Param("float", 1.0, "strength per px (displacement) or per px/s (velocity) of the track", min=0),
+        "smoothing": Param("float", 0.0, "Gaussian smoothing of the followed motion", units="frames", min=0, max=1000),
         "dead_zone": Param(
-            "float", 0.0, "followed motion below this magnitude gives no force (and is subtracted)", units="px or px/s"
+            "float",
+            0.0,
+            "followed motion below this magnitude gives no force (and is subtracted)",
+            units="px or px/s",
+            min=0,
         ),
         "reference_frame": Param("int", None, "frame the track's displacement is measured from (default: first)"),
     }
     output = "forces"
 
+    def check(self, chk):
+        p = chk.params
+        if p["kind"] in ("impulse", "pull") and not p["at"]:
+            chk.problem("at", f"{'an' if p['kind'] == 'impulse' else 'a'} {p['kind']} needs the frame it happens at")
+        tracked = chk.connected("track")
+        if (p["follow"] == "none") == tracked:
+            chk.problem(
+                "follow", "a track input needs follow position, displacement or velocity, and follow needs a track"
+            )
+        if p["follow"] != "position" and p["point"] is None and not p["points"] and not tracked:
+            chk.problem("point", "give point, points, or a track to follow")
+        if p["point"] is not None and p["points"]:
+            chk.problem("points", "give point or points, not both")
+        if p["release"] is not None and p["at"] and p["release"] <= p["at"][0]:
+            chk.problem("release", f"frame {p['release']} is not after the first 'at' frame {p['at'][0]}")
+        frames = chk.shot.frames
+        for f in p["at"] or []:
+            if not frames[0] <= f <= frames[-1]:
+                chk.problem(
+                    "at", f"frame {f} is outside the shot's frames {frames[0]}-{frames[-1]} (it would never act)"
+                )
+                break
+
     def compute(self, ctx):
         kind = ctx.value("kind")
         if kind in ("impulse", "pull") and not ctx.value("at"):
-            raise ParameterError(f"at: a {kind} needs the frame it happens at")
+            raise ParameterError(f"at: {'an' if kind == 'impulse' else 'a'} {kind} needs the frame it happens at")
         follow, track = ctx.value("follow"), ctx.input("track")
         if (follow == "none") != (track is None):
             raise ParameterError("follow: a track input needs follow position, displacement or velocity, and back")

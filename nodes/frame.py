@@ -7,7 +7,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.render import Image
+from vfxmodal.kinds import Image
 
 
 class Frame(NodeType):
@@ -20,6 +20,14 @@ class Frame(NodeType):
     }
     output = "image"
     per_frame = True
+
+    def check(self, chk):
+        plate = chk.facts("plate")
+        hold = chk.params["hold"]
+        if plate and hold is not None and not plate["frames"][0] <= hold <= plate["frames"][1]:
+            chk.problem("hold", f"frame {hold} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}")
+        if plate and chk.params["matte"]:
+            _check_matte(chk, "matte", plate["size"])
 
     def reads_frame(self, params: dict, frame: int) -> int | None:
         return params["hold"] if params["hold"] is not None else frame
@@ -34,6 +42,14 @@ class Frame(NodeType):
                 raise ParameterError(f"matte: {ctx.value('matte')} is missing or not the plate's size")
             rgba = rgba * (matte.astype(np.float32) / 255)[:, :, None]
         return Image(rgba)
+
+
+def _check_matte(chk, name: str, size: tuple[int, int]) -> None:
+    img = cv2.imread(chk.params[name], cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        chk.problem(name, f"{chk.params[name]}: cannot read this image")
+    elif (img.shape[1], img.shape[0]) != tuple(size):
+        chk.problem(name, f"{chk.params[name]} is {img.shape[1]}x{img.shape[0]}, the plate is {size[0]}x{size[1]}")
 
 
 NODE = Frame

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.render import Image, inpaint
+from vfxmodal.kinds import Image
+from vfxmodal.render import inpaint
 
 
 class Inpaint(NodeType):
@@ -16,11 +17,24 @@ class Inpaint(NodeType):
     }
     params = {
         "method": Param("choice", "telea", "telea, ns (Navier–Stokes) or clean", choices=("telea", "ns", "clean")),
-        "radius": Param("float", 3.0, "inpainting neighbourhood", units="px"),
+        "radius": Param("float", 3.0, "inpainting neighbourhood", units="px", min=0, above=True, max=100),
         "clean_frame": Param("int", None, "plate frame of the clean plate (default: the shot frame − offset)"),
     }
     output = "image"
     per_frame = True
+
+    def check(self, chk):
+        clean = chk.connected("clean")
+        if chk.params["method"] == "clean" and not clean:
+            chk.problem("method", "method clean needs the clean input connected")
+        if clean and chk.params["method"] != "clean":
+            chk.problem("method", f"a clean input is connected but method is {chk.params['method']} (use clean)")
+        frame, plate = chk.params["clean_frame"], chk.facts("clean")
+        if plate and frame is not None and not plate["frames"][0] <= frame <= plate["frames"][1]:
+            chk.problem(
+                "clean_frame",
+                f"frame {frame} is outside the clean plate's frames {plate['frames'][0]}-{plate['frames'][1]}",
+            )
 
     def compute(self, ctx):
         img = ctx.input("image")

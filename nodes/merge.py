@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.render import Image
+from vfxmodal.kinds import Image
 
 
 class Merge(NodeType):
@@ -16,7 +16,7 @@ class Merge(NodeType):
         "b": Input("image", "background"),
         "mask": Input("image", "limits A to the mask's alpha", optional=True),
     }
-    params = {"mix": Param("float", 1.0, "strength of A", keyframe=True)}
+    params = {"mix": Param("float", 1.0, "strength of A (0–1)", keyframe=True, min=0, max=1)}
     output = "image"
     per_frame = True
 

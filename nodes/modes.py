@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph import NodeType, Param
-from vfxmodal.io.modefile import read_modes
+from vfxmodal.io.modefile import read_mode_header, read_modes
 
 
 class Modes(NodeType):
@@ -11,6 +12,14 @@ class Modes(NodeType):
     doc = "An image-space modal basis from a mode file (multi-part EXR)."
     params = {"path": Param("path", doc="the mode file")}
     output = "modes"
+
+    def facts(self, chk):
+        try:
+            header = read_mode_header(chk.params["path"])
+        except VfxmodalError as exc:
+            chk.problem("path", str(exc))
+            return {}
+        return {"count": header["count"], "fps": float(header["fps"]), "frequencies": header["frequencies"]}
 
     def compute(self, ctx):
         return read_modes(ctx.value("path"))

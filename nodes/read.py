@@ -2,37 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
-
 from vfxmodal.graph import NodeType, Param
-from vfxmodal.io.plate import Plate
-
-
-def srgb_to_linear(x: np.ndarray) -> np.ndarray:
-    """Display-encoded (sRGB / Rec. 709 video) values to scene-linear."""
-    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
-
-
-@dataclass
-class Clip:
-    """A plate in the graph: frame ``f`` of the shot is plate frame ``f − offset``."""
-
-    path: str
-    fps: float | None
-    offset: int
-    colorspace: str
-
-    def plate(self, frames: str | None = None) -> Plate:
-        return Plate(self.path, fps=self.fps, frames=frames)
-
-    def rgba(self, plate_frame: int) -> np.ndarray:
-        """One plate frame as scene-linear premultiplied RGBA float32 (H, W, 4), alpha 1."""
-        rgb = self.plate().read_rgb(plate_frame)
-        if self.colorspace == "srgb":
-            rgb = srgb_to_linear(rgb)
-        return np.dstack([rgb, np.ones(rgb.shape[:2], np.float32)])
+from vfxmodal.kinds import Clip
 
 
 class Read(NodeType):
@@ -40,7 +11,7 @@ class Read(NodeType):
     doc = "A plate: video (mp4/mov/avi), image sequence (plate.####.png) or EXR sequence."
     params = {
         "path": Param("path", doc="video file or sequence pattern (plate.####.png, plate.%04d.exr)"),
-        "fps": Param("float", None, "capture frame rate (overrides the container's)", units="Hz"),
+        "fps": Param("float", None, "capture frame rate (overrides the container's)", units="Hz", min=0, above=True),
         "offset": Param(
             "int", 0, "shot frame f shows plate frame f − offset (a video's first frame is 1)", units="frames"
         ),
@@ -52,6 +23,22 @@ class Read(NodeType):
         ),
     }
     output = "clip"
+
+    def facts(self, chk):
+        from vfxmodal.errors import VfxmodalError
+
+        p = chk.params
+        try:
+            plate = Clip(p["path"], p["fps"], p["offset"], p["colorspace"]).plate()
+        except VfxmodalError as exc:
+            chk.problem("path", str(exc).removeprefix(f"{p['path']}: "))
+            return {}
+        return {
+            "fps": plate.fps,
+            "frames": (plate.frame_numbers[0], plate.frame_numbers[-1]),
+            "size": (plate.width, plate.height),
+            "offset": p["offset"],
+        }
 
     def compute(self, ctx):
         clip = Clip(ctx.value("path"), ctx.value("fps"), ctx.value("offset"), ctx.value("colorspace"))

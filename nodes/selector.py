@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from vfxmodal.extract import extract_shapes, select_peaks
+from vfxmodal.errors import VfxmodalError
+from vfxmodal.extract import check_selection, extract_shapes, select_peaks
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.peaks import parse_frequency_list
 
@@ -12,15 +13,35 @@ class Selector(NodeType):
     doc = "Picks peaks automatically in [fmin, fmax] or at explicit frequencies/ranges; outputs the modes."
     inputs = {"bank": Input("bank", "the mode bank")}
     params = {
-        "fmin": Param("float", None, "lowest frequency searched", units="Hz"),
-        "fmax": Param("float", None, "highest frequency searched (default Nyquist)", units="Hz"),
-        "count": Param("int", 5, "modes picked automatically"),
+        "fmin": Param("float", None, "lowest frequency searched", units="Hz", min=0),
+        "fmax": Param("float", None, "highest frequency searched (default Nyquist)", units="Hz", min=0, above=True),
+        "count": Param("int", 5, "modes picked automatically", min=1, max=64),
         "freqs": Param("str", None, "explicit frequencies and ranges, e.g. '64,128' or '72-92'"),
-        "prominence": Param("float", 3.0, "minimum prominence of an automatic peak", units="dB"),
+        "prominence": Param("float", 3.0, "minimum prominence of an automatic peak", units="dB", min=0),
     }
     output = "modes"
     version = 2  # 2: shape tests, pole fit, quality figures (cache entries of 1 are not reused)
     persist = True
+
+    def check(self, chk):
+        p = chk.params
+        try:
+            freqs = parse_frequency_list(p["freqs"]) if p["freqs"] else None
+        except VfxmodalError as exc:
+            chk.problem("freqs", str(exc).removeprefix("freqs: "))
+            return
+        fps = chk.facts("bank").get("fps")
+        try:
+            check_selection(fps or float("inf"), p["fmin"], p["fmax"], p["count"], freqs)
+        except VfxmodalError as exc:
+            name, _, rest = str(exc).partition(": ")
+            if name in self.params:
+                chk.problem(name, rest)
+            else:
+                chk.problem("freqs" if freqs else "fmin", str(exc))
+
+    def facts(self, chk):
+        return {"fps": chk.facts("bank").get("fps")}
 
     def compute(self, ctx):
         freqs = ctx.value("freqs")

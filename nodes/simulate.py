@@ -28,12 +28,21 @@ class Simulate(NodeType):
     )
     inputs = {"modes": Input("modes", "the modal basis"), "forces": Input("forces", "force tracks", True, True)}
     params = {
-        "time_scale": Param("float", 1.0, "simulated time per playback time"),
-        "mass": Param("floats", 1.0, "modal mass: one value or one per mode"),
-        "damping": Param("floats", None, "damping ratio override: one value or one per mode (default: the file's)"),
+        "time_scale": Param("float", 1.0, "simulated time per playback time", min=0, above=True),
+        "mass": Param("floats", 1.0, "modal mass: one value or one per mode", min=0, above=True),
+        "damping": Param(
+            "floats", None, "damping ratio override: one value or one per mode (default: the file's)", min=0, max=10
+        ),
     }
     output = "state"
     reads_shot = True
+
+    def check(self, chk):
+        count = chk.facts("modes").get("count")
+        for name in ("mass", "damping"):
+            value = chk.params[name]
+            if count is not None and isinstance(value, list) and len(value) not in (1, count):
+                chk.problem(name, f"expected one value or {count} (one per mode of the mode file), got {len(value)}")
 
     def compute(self, ctx):
         modeset = ctx.input("modes")

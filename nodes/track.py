@@ -6,7 +6,7 @@ import logging
 
 import fileseq
 
-from vfxmodal.errors import ParameterError
+from vfxmodal.errors import ParameterError, VfxmodalError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.track import ORIGINS, UNITS, lk_track, read_track
 
@@ -32,11 +32,35 @@ class TrackNode(NodeType):
         "frame_base": Param(
             "int", None, "the file's frame number that is the shot's first frame (default: same numbers)"
         ),
-        "window": Param("int", 21, "Lucas–Kanade window", units="px"),
-        "fb_threshold": Param("float", 0.5, "forward–backward error beyond which a point is lost", units="px"),
+        "window": Param("int", 21, "Lucas–Kanade window", units="px", min=5, max=201),
+        "fb_threshold": Param(
+            "float", 0.5, "forward–backward error beyond which a point is lost", units="px", min=0, above=True
+        ),
     }
     output = "track"
     reads_shot = True
+
+    def check(self, chk):
+        p, source = chk.params, chk.params["source"]
+        if not chk.connected("plate"):
+            chk.problem(None, f"source {source} needs the plate input" + (" (for its size)" if source != "lk" else ""))
+        if source == "lk" and not p["points"]:
+            chk.problem("points", "source lk needs points to track")
+        if source != "lk" and not p["path"]:
+            chk.problem("path", f"source {source} needs a path")
+        plate = chk.facts("plate")
+        if plate and source != "lk" and p["path"]:
+            frames = chk.shot.frames
+            try:  # a track file is small: read it now, so a bad one fails validation
+                read_track(p["path"], plate["size"], frames[0], p["origin"], p["units"], p["frame_base"], source)
+            except VfxmodalError as exc:
+                chk.problem("path", str(exc))
+        if plate and source == "lk":
+            w, h = plate["size"]
+            for x, y in p["points"] or []:
+                if not (0 <= x < w and 0 <= y < h):
+                    chk.problem("points", f"[{x:g}, {y:g}] is outside the {w}x{h} plate")
+                    break
 
     def compute(self, ctx):
         shot = ctx.shot

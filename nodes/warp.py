@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.render import Image, ModalBasis, forward_warp
+from vfxmodal.kinds import Image
+from vfxmodal.render import ModalBasis, forward_warp
 
 
 class Warp(NodeType):
@@ -25,6 +26,13 @@ class Warp(NodeType):
     }
     output = "image"
     per_frame = True
+
+    def check(self, chk):
+        plate, rest = chk.facts("image"), chk.params["rest_frame"]
+        if plate and rest is not None and not plate["frames"][0] <= rest <= plate["frames"][1]:
+            chk.problem(
+                "rest_frame", f"frame {rest} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}"
+            )
 
     def compute(self, ctx):
         clip = ctx.input("image")

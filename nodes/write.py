@@ -3,37 +3,13 @@
 from __future__ import annotations
 
 import os
-import re
-from dataclasses import dataclass
 
 from vfxmodal import __version__
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.io.exr import COMPRESSIONS, exr_channels, write_exr
-
-
-def frame_path(pattern: str, frame: int) -> str:
-    """``name.####.exr`` (one # per digit) or ``name.%04d.exr`` with the frame number filled in."""
-    if re.search(r"%0?\d*d", pattern):
-        return pattern % frame
-    m = re.search(r"#+", pattern)
-    if not m:
-        raise ParameterError(f"path: expected a frame pattern like render.####.exr or render.%04d.exr, got {pattern!r}")
-    return pattern[: m.start()] + f"{frame:0{len(m.group())}d}" + pattern[m.end() :]
-
-
-@dataclass
-class WriteJob:
-    """One frame to write: the render loop runs these, possibly in parallel."""
-
-    path: str
-    channels: dict
-    header: dict
-    compression: str
-
-    def run(self) -> str:
-        write_exr(self.path, self.channels, self.header, self.compression)
-        return self.path
+from vfxmodal.io.exr import COMPRESSIONS, exr_channels
+from vfxmodal.io.sequence import frame_path
+from vfxmodal.kinds import WriteJob
 
 
 class Write(NodeType):
@@ -57,11 +33,23 @@ class Write(NodeType):
     per_frame = True
     reads_shot = True
 
+    def check(self, chk):
+        if not chk.params["path"].lower().endswith(".exr"):
+            chk.problem("path", f"write makes EXR files; expected a name ending .exr, got {chk.params['path']!r}")
+            return
+        try:
+            frame_path(chk.params["path"], chk.shot.frames[0])
+        except ParameterError as exc:
+            chk.problem("path", str(exc))
+
     def is_output(self) -> bool:
         return True
 
     def output_path(self, params: dict, frame: int) -> str:
-        return frame_path(params["path"], frame)
+        try:
+            return frame_path(params["path"], frame)
+        except ParameterError as exc:
+            raise ParameterError(f"path: {exc}") from None
 
     def compute(self, ctx):
         path = self.output_path(ctx.node.params, ctx.frame)

@@ -130,7 +130,8 @@ def test_a_heavier_rider_sags_more_and_the_sag_springs_back_at_the_mode_frequenc
     sags = []
     for weight in (200, 400, 800):
         (tmp_path / "rider.yaml").write_text(RIDER.format(path=tip, weight=weight).replace("dot.png", "none.png"))
-        graph = load_shot(tmp_path / "rider.yaml", cache_dir=tmp_path / "c")
+        # the rider's element is never read: disabled, its missing file is not a problem
+        graph = load_shot(tmp_path / "rider.yaml", cache_dir=tmp_path / "c", sets=["rider.enabled=false"])
         basis = ModalBasis(graph.evaluate("modes", 1001), (90, 160))
         sim = graph.evaluate("sim", 1001)
         v = np.array([(sim.q(f) @ basis.at(130, 45)).real[1] for f in range(1001, 1201)])

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import stage_files
 
 from vfxmodal.shot import ShotError, load_shot
 
@@ -39,14 +40,13 @@ nodes:
 
 
 @pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.yaml")))
-def test_every_scene_validates(scene, tmp_path):
-    graph = load_shot(SCENES / scene, variables={"DEMO": str(tmp_path), "FOOTAGE": str(tmp_path), "OUT": str(tmp_path)})
+def test_every_scene_validates(scene, staged, long_video):
+    graph = load_shot(SCENES / scene, variables={"DEMO": str(staged), "FOOTAGE": str(long_video), "OUT": str(staged)})
     assert graph.outputs() and graph.shot.frames
 
 
 def test_paths_resolve_against_the_shot_and_sets_override(tmp_path):
-    shot = tmp_path / "shots" / "t.yaml"
-    shot.parent.mkdir()
+    shot = stage_files(tmp_path / "shots") / "t.yaml"
     shot.write_text(GOOD)
     graph = load_shot(shot, sets=["poke.strength=7.5", "sim.time_scale=0.5", "out.enabled=false"])
     assert graph.nodes["plate"].params["path"] == str(tmp_path / "shots" / "plate.####.png")
@@ -71,9 +71,9 @@ BAD = [
 
 
 @pytest.mark.parametrize("old,new,message", BAD, ids=[b[2][:30] for b in BAD])
-def test_bad_shot_files_give_their_message_and_exit_2(tmp_path, old, new, message):
+def test_bad_shot_files_give_their_message_and_exit_2(staged, old, new, message):
     assert old in GOOD
-    shot = tmp_path / "t.yaml"
+    shot = staged / "t.yaml"
     shot.write_text(GOOD.replace(old, new, 1))
     res = subprocess.run([sys.executable, "-m", "vfxmodal.cli", "validate", str(shot)], capture_output=True, text=True)
     assert res.returncode == 2
@@ -81,8 +81,8 @@ def test_bad_shot_files_give_their_message_and_exit_2(tmp_path, old, new, messag
     assert "Traceback" not in res.stderr
 
 
-def test_every_problem_is_reported_at_once_and_cycles_are_found(tmp_path):
-    shot = tmp_path / "t.yaml"
+def test_every_problem_is_reported_at_once_and_cycles_are_found(staged):
+    shot = staged / "t.yaml"
     shot.write_text(GOOD.replace("strength: 5,", "strength: x,").replace("fps: 24", "fps: zero"))
     with pytest.raises(ShotError) as err:
         load_shot(shot)

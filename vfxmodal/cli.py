@@ -1,7 +1,9 @@
 """The ``vfxmodal`` command line: a thin layer over the public API.
 
 Progress and warnings go to stderr; ``--json`` output alone goes to stdout. A user mistake ends
-with one ``vfxmodal: error: ...`` line and exit status 2, and leaves no partial output behind.
+with one ``vfxmodal: error: ...`` line and exit status 2, and leaves no partial output behind. A
+bug (an exception that is not a :class:`VfxmodalError`) ends with one ``vfxmodal: internal error``
+line and status 3; ``--debug`` adds the traceback of either.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"vfxmodal {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors on stderr")
+    parser.add_argument("--debug", action="store_true", help="print the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     m = sub.add_parser(
@@ -136,6 +139,22 @@ def build_parser() -> argparse.ArgumentParser:
     shot_parser("validate", "check a shot file and report every problem")
     shot_parser("info", "frames, outputs, node hashes and what is cached")
     sub.add_parser("nodes", help="every node type and its parameters", description="List every node type.")
+
+    c = sub.add_parser(
+        "cache",
+        help="show or trim the on-disk cache of the analysis",
+        description="The disk cache holds mode banks and selections, keyed by everything that made them "
+        "(parameters, files, code); at most VFXMODAL_CACHE_SIZE bytes (default 20G).",
+    )
+    c.add_argument("action", choices=("info", "prune"), help="info: what is there; prune: remove entries")
+    c.add_argument("--cache", help="cache folder (default $VFXMODAL_CACHE or ~/.cache/vfxmodal)")
+    c.add_argument("--max-size", help="prune: keep at most this much, e.g. 5G (default: the cap)")
+    c.add_argument("--older-than", type=_nonneg("--older-than"), help="prune: remove entries unused for DAYS")
+    c.add_argument("--all", action="store_true", help="prune: remove every entry")
+    for p in sub.choices.values():  # --debug also after the command
+        p.add_argument(
+            "--debug", action="store_true", default=argparse.SUPPRESS, help="print the traceback of an error"
+        )
     return parser
 
 
@@ -212,10 +231,19 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cache_dir(args: argparse.Namespace):
+    from .cache import default_cache_dir
+
+    folder = args.cache or default_cache_dir()
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise ParameterError(f"--cache: {folder} is a file, not a folder")
+    return folder
+
+
 def _load(args: argparse.Namespace, variables: dict | None = None):
     from .shot import load_shot
 
-    return load_shot(args.shot, variables=variables, sets=args.set, cache_dir=args.cache)
+    return load_shot(args.shot, variables=variables, sets=args.set, cache_dir=_cache_dir(args))
 
 
 def cmd_render(args: argparse.Namespace) -> int:
@@ -230,6 +258,11 @@ def cmd_render(args: argparse.Namespace) -> int:
         except ParameterError as exc:
             raise ParameterError(f"--frames: {exc}") from None
     result = render(graph, frames, skip_existing=args.skip_existing)
+    if args.debug:
+        import traceback
+
+        for exc in result.errors.values():
+            traceback.print_exception(exc)
     if result.failed:
         print(
             f"vfxmodal: {len(result.failed)} frame(s) failed: {result.failed_range}; re-run with "
@@ -289,6 +322,44 @@ def cmd_nodes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_cache(args: argparse.Namespace) -> int:
+    from .cache import DiskCache, parse_size
+
+    disk = DiskCache(_cache_dir(args))
+    if args.action == "info":
+        entries = disk.entries()
+        ok = [e for e in entries if e["ok"]]
+        print(f"cache    {disk.folder}")
+        print(f"entries  {len(ok)}, {_size(sum(e['bytes'] for e in ok))} (cap {_size(disk.max_bytes)})")
+        ops: dict[str, list] = {}
+        for e in ok:
+            ops.setdefault(e["op"], []).append(e)
+        for op, items in sorted(ops.items()):
+            print(f"  {op:<12} {len(items):4d}  {_size(sum(e['bytes'] for e in items))}")
+        bad = [e for e in entries if not e["ok"]]
+        if bad:
+            print(
+                f"unusable {len(bad)}, {_size(sum(e['bytes'] for e in bad))} "
+                "(old pickles, foreign or partial entries; prune removes them)"
+            )
+        return 0
+    if args.all and (args.max_size or args.older_than is not None):
+        raise ParameterError("--all removes everything; do not combine it with --max-size or --older-than")
+    max_bytes = 0 if args.all else parse_size(args.max_size, "--max-size") if args.max_size else disk.max_bytes
+    older = args.older_than * 86400 if args.older_than is not None else None
+    removed = disk.prune(max_bytes, older)
+    print(f"removed  {len(removed)} entries, {_size(sum(e['bytes'] for e in removed))} from {disk.folder}")
+    return 0
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "K", "M", "G", "T"):
+        if n < 1024 or unit == "T":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} T"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -302,18 +373,32 @@ def main(argv: list[str] | None = None) -> int:
             "validate": cmd_validate,
             "info": cmd_info,
             "nodes": cmd_nodes,
+            "cache": cmd_cache,
         }
         return commands[args.command](args)
     except VfxmodalError as exc:
+        if args.debug:
+            import traceback
+
+            traceback.print_exception(exc)
+        internal = getattr(exc, "internal", False)
         for line in str(exc).splitlines():
-            print(f"vfxmodal: error: {line}", file=sys.stderr)
-        return exc.exit_code
+            print(f"vfxmodal: {'internal ' if internal else ''}error: {line}", file=sys.stderr)
+        if internal and not args.debug:
+            print("vfxmodal: this is a bug; run again with --debug for the traceback and report it", file=sys.stderr)
+        return 3 if internal else exc.exit_code
     except BrokenPipeError:  # e.g. `vfxmodal nodes | head`
         sys.stderr.close()
         return 0
     except KeyboardInterrupt:
         print("vfxmodal: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: one line, the traceback with --debug
+        if args.debug:
+            raise
+        print(f"vfxmodal: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print("vfxmodal: this is a bug; run again with --debug for the traceback and report it", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

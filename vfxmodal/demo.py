@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .colour import linear_to_srgb
 from .errors import ParameterError
 from .extract import Analysis, extract_modes
 from .farm import RenderResult, render
@@ -92,8 +93,7 @@ def write_preview(frames: list[str], path: str, count: int = 4, width: int = 480
     for f in picks:
         ch = OpenEXR.File(f, separate_channels=True).channels()
         rgb = np.dstack([ch[c].pixels.astype(np.float32) for c in "RGB"])
-        srgb = np.where(rgb <= 0.0031308, 12.92 * rgb, 1.055 * np.clip(rgb, 0, None) ** (1 / 2.4) - 0.055)
-        tile = (np.clip(srgb, 0, 1) * 255).astype(np.uint8)
+        tile = (np.clip(linear_to_srgb(rgb), 0, 1) * 255).astype(np.uint8)
         scale = width / tile.shape[1]
         tile = cv2.resize(tile, (width, round(tile.shape[0] * scale)), interpolation=cv2.INTER_AREA)
         cv2.putText(tile, os.path.basename(f), (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -19,8 +19,8 @@ import numpy as np
 from . import __version__
 from .errors import ParameterError, PlateError, SelectionError
 from .flow import ContrastFilter, make_flow, upsample
-from .io.modefile import Mode, ModeSet
 from .io.plate import Plate
+from .kinds import Mode, ModeBank, ModeSet
 from .modal_fit import fit_mode, modal_coordinates
 from .peaks import (
     MIN_SNR_DB,
@@ -39,10 +39,8 @@ from .spectra import (
     SpectralAccumulator,
     detection_spectrum,
     dft_at,
-    floor_at,
     frequency_axis,
     power_spectrum,
-    window,
 )
 
 log = logging.getLogger("vfxmodal")
@@ -56,80 +54,6 @@ DEFAULT_SIGMA = 0.03
 #: default cap on the in-memory displacement volume, bytes
 DEFAULT_MEMORY_LIMIT = 1.5 * 2**30
 MIN_FRAMES = 16
-
-
-@dataclass
-class ModeBank:
-    """Candidate modes of a plate: the power spectrum and what is needed to read any shape.
-
-    Attributes
-    ----------
-    plate : Plate
-    fps : float
-        Capture frame rate, Hz.
-    frequencies, power : ndarray, shape (T // 2 + 1,)
-        Frequency axis (Hz) and mask-weighted power spectrum (px²).
-    snr : ndarray, shape (T // 2 + 1,)
-        Detection spectrum (:func:`vfxmodal.spectra.detection_spectrum`), a linear ratio.
-    floor : ndarray of float32, shape (B, h·w)
-        Per-pixel noise floor (multitaper block medians) on ``grid``.
-    weights : ndarray of float32, shape (h·w,)
-        Mask × confidence of each pixel of ``grid``.
-    mask : ndarray of float32, shape (H, W)
-        Object mask at analysis resolution (all ones without a mask).
-    masked : bool
-        Whether the user gave the mask (shapes are then zero outside it).
-    volume : ndarray of float32, shape (T, 2, h·w)
-        Filtered displacements on the spectral grid ``grid`` (h, w).
-    grid : (int, int)
-        Grid of ``volume``; equals ``shape_grid`` unless memory forced a coarser one.
-    shape_grid : (int, int)
-        Grid of the filter on which mode shapes are accumulated.
-    settings : dict
-        Method and parameters, recorded in the mode file.
-    flow_options : dict
-        Options of the displacement estimator (to repeat the flow in a second pass).
-    timings : dict
-        Seconds per stage.
-    """
-
-    plate: Plate
-    fps: float
-    frequencies: np.ndarray
-    power: np.ndarray
-    snr: np.ndarray
-    floor: np.ndarray
-    weights: np.ndarray
-    mask: np.ndarray
-    masked: bool
-    volume: np.ndarray
-    grid: tuple[int, int]
-    shape_grid: tuple[int, int]
-    settings: dict
-    flow_options: dict
-    timings: dict = field(default_factory=dict)
-
-    @property
-    def frames(self) -> int:
-        return self.volume.shape[0]
-
-    @property
-    def resolution(self) -> float:
-        """Frequency resolution fps / T, Hz."""
-        return self.fps / self.frames
-
-    def noise_floor(self, frequency: float, grid: tuple[int, int] | None = None) -> np.ndarray:
-        """Each pixel's noise power at ``frequency`` in the units of :func:`dft_at` (px², both components).
-
-        The multitaper floor (unit-energy tapers) is scaled by 4·Σw²/(Σw)², the ratio of the analysis
-        window's noise gain to its amplitude calibration. On another ``grid`` (the second pass's), the
-        floor is resampled to it.
-        """
-        row = floor_at(self.floor, self.frames, int(round(frequency / self.resolution)))
-        if grid is not None and tuple(grid) != tuple(self.grid):
-            row = cv2.resize(row.reshape(self.grid), (grid[1], grid[0]), interpolation=cv2.INTER_LINEAR).reshape(-1)
-        win = window(self.frames)
-        return row * np.float32(4 * (win**2).sum() / win.sum() ** 2)
 
 
 def _flow_and_filter(plate: Plate, method: str, sigma_px: float, flow_options: dict, mask: np.ndarray | None):

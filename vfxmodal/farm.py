@@ -24,9 +24,13 @@ log = logging.getLogger("vfxmodal")
 
 @dataclass
 class RenderResult:
+    """What a render did: files written, frames skipped, and failed frames with their errors."""
+
     written: list[str] = field(default_factory=list)
     skipped: list[int] = field(default_factory=list)
     failed: dict[int, str] = field(default_factory=dict)
+    #: the exception of each failed frame (its traceback is printed with --debug)
+    errors: dict[int, BaseException] = field(default_factory=dict)
 
     @property
     def failed_range(self) -> str:
@@ -72,8 +76,9 @@ def render(
         try:
             for fut in futures:
                 paths.append(fut.result())
-        except (OSError, VfxmodalError) as exc:
-            result.failed[frame] = f"writing failed: {exc}"
+        except Exception as exc:  # a full disk, a bad EXR attribute: this frame fails, the others go on
+            result.failed[frame] = f"{shot.label}: frame {frame}: writing failed: {type(exc).__name__}: {exc}"
+            result.errors[frame] = exc
             log.error("frame %d (%d/%d): FAILED: writing: %s", frame, index, total, exc)
             return
         result.written += paths
@@ -96,9 +101,11 @@ def render(
                 continue
             try:
                 jobs = [graph.evaluate(name, frame) for name in todo]
-            except VfxmodalError as exc:
-                result.failed[frame] = str(exc)
-                log.error("frame %d (%d/%d): FAILED: %s", frame, index, total, exc)
+            except Exception as exc:  # NodeError names the node; anything else is still this frame's
+                message = str(exc) if isinstance(exc, VfxmodalError) else f"{type(exc).__name__}: {exc}"
+                result.failed[frame] = message
+                result.errors[frame] = exc
+                log.error("frame %d (%d/%d): FAILED: %s", frame, index, total, message)
                 continue
             pending.append((frame, index, [pool.submit(job.run) for job in jobs], start))
             while len(pending) > 2 * max(1, workers):

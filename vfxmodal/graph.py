@@ -1,137 +1,80 @@
-"""The node graph: node declarations as data, discovery, pull-based evaluation and caching.
+"""The node graph: node declarations as data, discovery, validation, pull-based evaluation and caching.
 
 A node type is a class in a file of a node folder (the built-in ``nodes/`` shipped as
 ``vfxmodal.nodes``, then each folder on ``VFXMODAL_NODE_PATH``); the file's name is the op and the
 module's ``NODE`` is the class. Files are imported only when their op is used (or listed).
 
-A node declares named :class:`Input`\\ s (by kind), typed :class:`Param`\\ s (default, units, doc,
-keyframeable or not) and one output kind. ``compute(ctx)`` is a pure function of its parameters and
-inputs at the context's frame. The engine evaluates on demand (pull), once per hash: the hash is
-derived from the node type and version, its parameters (and the files they name), the hashes of its
-inputs and the frame where it reads them. Nodes marked ``persist`` (the analysis) are also cached on
-disk, so changing a force and rendering again does not redo the flow. Every node has ``enabled``;
-a disabled node passes its first input through.
+A node declares named :class:`Input`\\ s (by kind, :mod:`vfxmodal.kinds`), typed :class:`Param`\\ s
+(default, units, doc, constraints, keyframeable or not) and one output kind. ``check(chk)`` reports
+what is wrong with its parameters before anything is computed (:func:`validate`); ``compute(ctx)``
+is a pure function of its parameters and inputs at the context's frame. The engine evaluates on
+demand (pull), once per hash: the hash is derived from the node type, its version and its code
+(:func:`vfxmodal.fingerprint.code_fingerprint`), its parameters (and the files they name), the
+hashes of its inputs and the frame where it reads them. Values are kept in memory (least recently
+used, bounded by bytes) and, for nodes marked ``persist`` (the analysis), on disk as data
+(:mod:`vfxmodal.cache`), so changing a force and rendering again does not redo the flow. Every
+output is checked against its declared kind; any exception inside a node comes out as a
+:class:`NodeError` naming the shot, the node and the frame. Every node has ``enabled``; a disabled
+node passes its first input through.
 """
 
 from __future__ import annotations
 
-import glob
 import hashlib
 import importlib
 import importlib.util
 import json
 import logging
 import os
-import pickle
-import tempfile
-from collections import OrderedDict
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from . import kinds
+from .cache import MISSING, DiskCache, MemoryCache
 from .curves import Curve
-from .errors import ParameterError, VfxmodalError
+from .errors import VfxmodalError
+from .fingerprint import code_fingerprint, file_fingerprint
+from .params import ENABLED, PARAM_TYPES, REQUIRED, Input, Param
+
+__all__ = [
+    "ENABLED",
+    "PARAM_TYPES",
+    "REQUIRED",
+    "Check",
+    "Context",
+    "Graph",
+    "GraphError",
+    "Input",
+    "NodeError",
+    "NodeInstance",
+    "NodeType",
+    "Param",
+    "Shot",
+    "available_ops",
+    "load_op",
+    "node_folders",
+    "validate",
+]
 
 log = logging.getLogger("vfxmodal")
-
-REQUIRED = object()
-PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "points", "floats", "frames")
 
 
 class GraphError(VfxmodalError):
     """A node could not be found, imported or evaluated; the message names the node and frame."""
 
 
-@dataclass(frozen=True)
-class Param:
-    """A typed node parameter.
+class NodeError(GraphError):
+    """An exception inside a node's compute, with the shot, node and frame it happened at.
 
-    ``type`` is one of float, int, bool, str, path (resolved against the shot file), choice (one of
-    ``choices``), vec2 ([x, y]), points (a list of [x, y]), floats (a number, or a list of numbers:
-    one per mode) and frames
-    (a frame number or list of frame numbers). ``keyframe`` params also accept a curve.
+    ``internal`` is true when the cause was not a :class:`VfxmodalError` (a bug, not a user mistake);
+    the original exception is the ``__cause__`` (shown with ``--debug``).
     """
 
-    type: str
-    default: Any = REQUIRED
-    doc: str = ""
-    units: str = ""
-    keyframe: bool = False
-    choices: tuple = ()
-    #: a path the node writes (not fingerprinted: its contents are the node's result, not its input)
-    writes: bool = False
-
-    def coerce(self, value: Any) -> Any:
-        """Check and convert a shot-file value; raises ParameterError with what was expected."""
-        if value is None and self.default is None:
-            return None
-        if self.keyframe and isinstance(value, dict):
-            curve = Curve.parse(value)
-            want = 2 if self.type == "vec2" else 0
-            size = curve.keys[0].value.size if curve.keys[0].value.ndim else 0
-            if size != want:
-                raise ParameterError(f"expected keys with {'[x, y] values' if want else 'numbers'}")
-            return curve
-        t = self.type
-        if t in ("float", "int"):
-            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-                raise ParameterError(f"expected {'an integer' if t == 'int' else 'a number'}, got {value!r}")
-            if t == "int" and float(value) != int(value):
-                raise ParameterError(f"expected an integer, got {value!r}")
-            return int(value) if t == "int" else float(value)
-        if t == "bool":
-            if not isinstance(value, bool):
-                raise ParameterError(f"expected true or false, got {value!r}")
-            return value
-        if t in ("str", "path"):
-            if not isinstance(value, str) or not value:
-                raise ParameterError(f"expected a {'path' if t == 'path' else 'string'}, got {value!r}")
-            return value
-        if t == "choice":
-            if value not in self.choices:
-                raise ParameterError(f"expected one of {', '.join(map(str, self.choices))}, got {value!r}")
-            return value
-        if t == "vec2":
-            if not (isinstance(value, list | tuple) and len(value) == 2 and all(_is_num(v) for v in value)):
-                raise ParameterError(f"expected [x, y], got {value!r}")
-            return [float(v) for v in value]
-        if t == "points":
-            ok = (
-                isinstance(value, list)
-                and value
-                and all(isinstance(p, list | tuple) and len(p) == 2 and all(_is_num(v) for v in p) for p in value)
-            )
-            if not ok:
-                raise ParameterError(f"expected a list of [x, y] points, got {value!r}")
-            return [[float(v) for v in p] for p in value]
-        if t == "floats":
-            if _is_num(value):
-                return float(value)
-            if isinstance(value, list) and value and all(_is_num(v) for v in value):
-                return [float(v) for v in value]
-            raise ParameterError(f"expected a number or a list of numbers, got {value!r}")
-        if t == "frames":
-            vals = value if isinstance(value, list) else [value]
-            if not vals or not all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
-                raise ParameterError(f"expected a frame number or a list of them, got {value!r}")
-            return list(vals)
-        raise ParameterError(f"unknown parameter type {t!r}")
-
-
-def _is_num(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and bool(np.isfinite(v))
-
-
-@dataclass(frozen=True)
-class Input:
-    """A named input: the kind of value it takes (``image``, ``modes``, ``state``, ...)."""
-
-    kind: str
-    doc: str = ""
-    optional: bool = False
-    many: bool = False
+    def __init__(self, message: str, frame: int | None = None, internal: bool = False) -> None:
+        super().__init__(message)
+        self.frame, self.internal = frame, internal
 
 
 class NodeType:
@@ -154,6 +97,19 @@ class NodeType:
         """The frame this node reads at shot frame ``frame`` (None: the same value for every frame)."""
         return frame if self.per_frame else None
 
+    def check(self, chk: Check) -> None:
+        """Report problems of this node's parameters with ``chk.problem`` (cheap checks only)."""
+
+    def facts(self, chk: Check) -> dict:
+        """What validation can know of the output without computing it (frame rate, mode count...).
+
+        The default passes on the facts of the first connected input.
+        """
+        for name in self.inputs:
+            if chk.connected(name):
+                return chk.facts(name)
+        return {}
+
     def compute(self, ctx: Context) -> Any:  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -164,9 +120,6 @@ class NodeType:
     def output_path(self, params: dict, frame: int) -> str | None:
         """The file a writer makes at ``frame`` (lets a render skip frames already written)."""
         return None
-
-
-ENABLED = Param("bool", True, "when false the node passes its first input through")
 
 
 # --- discovery ---------------------------------------------------------------------------------
@@ -209,12 +162,23 @@ def load_op(op: str) -> NodeType:
         else:
             spec = importlib.util.spec_from_file_location(f"vfxmodal_plugin_{op}", path)
             module = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = module  # so its code can be fingerprinted and its classes pickled
             spec.loader.exec_module(module)
         node = module.NODE()
     except Exception as exc:
         raise GraphError(f"the node plugin {path} for op {op!r} failed to load: {type(exc).__name__}: {exc}") from exc
     if not isinstance(node, NodeType) or node.op != op:
         raise GraphError(f"{path}: NODE must be a NodeType subclass with op = {op!r}")
+    declared = {"output": node.output, **{f"input {k}": i.kind for k, i in node.inputs.items()}}
+    for what, kind in declared.items():
+        if kind not in kinds.KINDS:
+            raise GraphError(
+                f"{path}: op {op!r}: {what} has kind {kind!r}, which is not registered "
+                f"(known: {', '.join(sorted(kinds.KINDS))}; a plugin registers its own with vfxmodal.kinds.register)"
+            )
+    for pname, param in node.params.items():
+        if param.type not in PARAM_TYPES:
+            raise GraphError(f"{path}: op {op!r}: parameter {pname!r} has unknown type {param.type!r}")
     _LOADED[op] = node
     return node
 
@@ -231,6 +195,11 @@ class Shot:
     fps: float
     folder: Path
     path: Path | None = None
+
+    @property
+    def label(self) -> str:
+        """How errors name the shot: its file, else its name."""
+        return self.path.name if self.path else self.name
 
 
 @dataclass
@@ -284,6 +253,30 @@ class Context:
         return self.graph.memo(key, make)
 
 
+class Check:
+    """What a node type's ``check`` and ``facts`` see: its parameters, the shot, its inputs' facts."""
+
+    def __init__(self, graph: Graph, node: NodeInstance, problems: list[tuple[str, str | None, str]]) -> None:
+        self.graph, self.node, self.shot, self.params = graph, node, graph.shot, node.params
+        self._problems = problems
+
+    def problem(self, param: str | None, message: str) -> None:
+        """Report a problem with ``param`` (None: with the node as a whole)."""
+        self._problems.append((self.node.name, param, message))
+
+    def connected(self, name: str) -> bool:
+        return bool(self.node.inputs.get(name))
+
+    def own_facts(self) -> dict:
+        """This node's own facts (computed once; their problems are reported once)."""
+        return self.graph.facts(self.node.name)
+
+    def facts(self, name: str) -> dict:
+        """Facts of the (first) node on input ``name`` (empty when unknown or not connected)."""
+        ups = self.node.inputs.get(name) or []
+        return self.graph.facts(ups[0]) if ups else {}
+
+
 class Graph:
     """A validated graph of node instances, evaluated per frame with caching.
 
@@ -295,14 +288,16 @@ class Graph:
         Folder of the on-disk cache for ``persist`` nodes.
     """
 
-    def __init__(self, shot: Shot, nodes: dict[str, NodeInstance], cache_dir: Path) -> None:
+    def __init__(self, shot: Shot, nodes: dict[str, NodeInstance], cache_dir: Path | str) -> None:
         self.shot, self.nodes, self.cache_dir = shot, nodes, Path(cache_dir)
+        self.disk = DiskCache(self.cache_dir)
+        self.memory = MemoryCache()
         self._hashes: dict[tuple[str, int | None], str] = {}
-        self._shot_values: dict[str, Any] = {}
-        self._frame_values: OrderedDict[str, Any] = OrderedDict()
         self.stats = {"computed": [], "disk_hits": [], "memory_hits": 0}
         self._memo: dict = {}
         self._per_frame: dict[str, bool] = {}
+        self._facts: dict[str, dict] = {}
+        self._fact_problems: list[tuple[str, str | None, str]] = []
 
     def memo(self, key: tuple, make):
         """A value derived from hashed inputs, made once per graph (e.g. a layout of the mode shapes)."""
@@ -316,7 +311,7 @@ class Graph:
         return node.type.reads_frame(node.params, frame)
 
     def hash(self, name: str, frame: int) -> str:
-        """Hash of a node's output at a frame: type, version, params, files, inputs, frame read."""
+        """Hash of a node's output at a frame: type, version, code, params, files, inputs, frame read."""
         node = self.nodes[name]
         key = (name, frame if self.depends_on_frame(name) else None)
         if key in self._hashes:
@@ -328,9 +323,10 @@ class Graph:
             record = {
                 "op": node.type.op,
                 "version": node.type.version,
+                "code": code_fingerprint(type(node.type).__module__),
                 "params": {k: _jsonable(v) for k, v in sorted(node.params.items())},
                 "files": {
-                    k: _fingerprint(v)
+                    k: file_fingerprint(v)
                     for k, v in sorted(node.params.items())
                     if node.type.params[k].type == "path" and not node.type.params[k].writes
                 },
@@ -353,70 +349,67 @@ class Graph:
             )
         return self._per_frame[name]
 
+    # validation
+    def facts(self, name: str) -> dict:
+        """What validation knows of a node's output (see :meth:`NodeType.facts`); {} when unknown."""
+        if name not in self._facts:
+            self._facts[name] = {}  # a cycle or a failure reads as "unknown"
+            node = self.nodes[name]
+            chk = Check(self, node, self._fact_problems)
+            try:
+                self._facts[name] = node.type.facts(chk) or {}
+            except VfxmodalError as exc:
+                chk.problem(None, str(exc))
+        return self._facts[name]
+
     # evaluation
     def evaluate(self, name: str, frame: int) -> Any:
         """The output of node ``name`` at shot frame ``frame`` (computed once per hash)."""
         node = self.nodes[name]
         h = self.hash(name, frame)
-        store = self._frame_values if self.depends_on_frame(name) else self._shot_values
-        if h in store:
+        value = self.memory.get(h, MISSING)
+        if value is not MISSING:
             self.stats["memory_hits"] += 1
-            return store[h]
+            return value
         if not node.enabled:
             first = next(iter(node.type.inputs))
             value = self.evaluate(node.inputs[first][0], frame)
         else:
-            value = self._disk_get(node, h) if node.type.persist else _MISSING
-            if value is _MISSING:
-                try:
-                    value = node.type.compute(Context(self, node, frame))
-                except GraphError:
-                    raise
-                except VfxmodalError as exc:
-                    where = f"frame {frame}: " if self.depends_on_frame(name) else ""
-                    raise GraphError(f"{name} ({node.type.op}): {where}{exc}") from None
+            value = self.disk.get(node.type.op, h, node.type.output) if node.type.persist else MISSING
+            if value is not MISSING:
+                log.info("cache hit: %s (%s %s)", node.name, node.type.op, h[:12])
+                self.stats["disk_hits"].append(node.name)
+            else:
+                value = self._compute(node, frame)
                 self.stats["computed"].append(name)
                 if node.type.persist:
-                    self._disk_put(node, h, value)
-        store[h] = value
-        if store is self._frame_values:
-            while len(self._frame_values) > 16:
-                self._frame_values.popitem(last=False)
+                    info = {"node": name, "node_version": node.type.version, "shot": self.shot.label}
+                    self.disk.put(node.type.op, h, node.type.output, value, info)
+        self.memory.put(h, value)
         return value
 
-    def _disk_path(self, node: NodeInstance, h: str) -> Path:
-        return self.cache_dir / f"{node.type.op}-{h[:24]}.pkl"
-
-    def _disk_get(self, node: NodeInstance, h: str) -> Any:
-        path = self._disk_path(node, h)
-        if not path.exists():
-            return _MISSING
+    def _compute(self, node: NodeInstance, frame: int) -> Any:
+        where = f"{self.shot.label}: {node.name} ({node.type.op})"
+        at = f": frame {frame}" if self.depends_on_frame(node.name) else ""
         try:
-            with open(path, "rb") as f:
-                value = pickle.load(f)
-        except Exception as exc:  # a damaged cache entry is recomputed, not fatal
-            log.warning("cache entry %s is unreadable (%s); recomputing", path, exc)
-            return _MISSING
-        log.info("cache hit: %s (%s %s)", node.name, node.type.op, h[:12])
-        self.stats["disk_hits"].append(node.name)
-        return value
-
-    def _disk_put(self, node: NodeInstance, h: str, value: Any) -> None:
-        self.cache_dir.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=self.cache_dir)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(tmp, self._disk_path(node, h))
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+            value = node.type.compute(Context(self, node, frame))
+        except NodeError:
             raise
+        except VfxmodalError as exc:
+            raise NodeError(f"{where}{at}: {exc}", frame) from exc
+        except MemoryError as exc:
+            raise NodeError(f"{where}{at}: out of memory", frame, internal=True) from exc
+        except Exception as exc:  # a bug in a node: keep the context, the traceback is for --debug
+            raise NodeError(f"{where}{at}: internal error: {type(exc).__name__}: {exc}", frame, internal=True) from exc
+        problem = kinds.check(node.type.output, value)
+        if problem:
+            raise NodeError(f"{where}{at}: {problem}", frame, internal=True)
+        return value
 
     def cached(self, name: str) -> bool:
         """Whether a persist node's result for this shot is already in the disk cache."""
         node = self.nodes[name]
-        return node.type.persist and self._disk_path(node, self.hash(name, self.shot.frames[0])).exists()
+        return node.type.persist and self.disk.has(node.type.op, self.hash(name, self.shot.frames[0]))
 
     def upstream(self, names: list[str]) -> list[str]:
         """Every node the given nodes read, inputs before the nodes that read them."""
@@ -443,26 +436,72 @@ class Graph:
         return [n for n, node in self.nodes.items() if node.type.is_output() and node.enabled]
 
 
-_MISSING = object()
+def validate(graph: Graph) -> list[tuple[str, str | None, str]]:
+    """Every problem the node types' checks find, as (node, parameter or None, message).
+
+    Runs each enabled node's :meth:`NodeType.check` (and the ``facts`` it asks of its inputs:
+    opening a plate, reading a mode file's header) and the checks of path parameters; computes
+    nothing heavy.
+    """
+    problems: list[tuple[str, str | None, str]] = []
+    for name, node in graph.nodes.items():
+        for pname, decl in node.type.params.items():
+            value = node.params.get(pname)
+            if node.enabled and decl.type == "path" and isinstance(value, str):
+                problem = _check_path(value, decl.writes)
+                if problem:
+                    problems.append((name, pname, problem))
+                    graph._facts[name] = {}  # unknown: its checks, and those reading it, would only repeat this
+    for name, node in graph.nodes.items():
+        if not node.enabled or any(n == name for n, _, _ in problems):
+            continue
+        graph.facts(name)
+        chk = Check(graph, node, problems)
+        try:
+            node.type.check(chk)
+        except VfxmodalError as exc:
+            chk.problem(None, str(exc))
+    writers: dict[str, str] = {}
+    for name in graph.outputs():
+        node = graph.nodes[name]
+        try:
+            path = os.path.abspath(node.type.output_path(node.params, graph.shot.frames[0]) or "")
+        except VfxmodalError:
+            continue
+        if path in writers:
+            problems.append((name, "path", f"{writers[path]} writes the same files"))
+        writers[path] = name
+    for item in graph._fact_problems:
+        if item not in problems:
+            problems.append(item)
+    return problems
+
+
+def _check_path(path: str, writes: bool) -> str | None:
+    from .io.sequence import files_on_disk, is_pattern
+
+    if writes:
+        folder = os.path.dirname(os.path.abspath(path))
+        probe = folder
+        while probe and not os.path.exists(probe):
+            probe = os.path.dirname(probe)
+        if probe and not os.path.isdir(probe):
+            return f"{path}: cannot write here: {probe} is a file, not a folder"
+        if probe and not os.access(probe, os.W_OK):
+            return f"{path}: cannot write here: {probe} is not writable"
+        return None
+    if is_pattern(path):
+        return None if files_on_disk(path) is not None else f"{path}: no files on disk match this pattern"
+    if os.path.isdir(path):
+        return f"{path}: is a folder, expected a file"
+    if not os.path.exists(path):
+        return f"{path}: no such file"
+    if not os.access(path, os.R_OK):
+        return f"{path}: not readable"
+    return None
 
 
 def _jsonable(v: Any) -> Any:
     if isinstance(v, Curve):
         return v.to_json()
     return v
-
-
-def _fingerprint(path: Any) -> Any:
-    """Size and modification time of the file(s) a path parameter names, so edits invalidate caches."""
-    if not isinstance(path, str):
-        return None
-    pattern = path.replace("%04d", "####")
-    files = sorted(glob.glob(pattern.replace("#", "[0-9]"))) if "#" in pattern else [path]
-    stats = []
-    for f in files:
-        try:
-            st = os.stat(f)
-            stats.append([os.path.basename(f), st.st_size, st.st_mtime_ns])
-        except OSError:
-            stats.append([os.path.basename(f), None])
-    return hashlib.sha256(json.dumps(stats).encode()).hexdigest()

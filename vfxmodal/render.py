@@ -8,34 +8,12 @@ pixels nothing lands on are holes (disocclusions), to be inpainted.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import cv2
 import numba
 import numpy as np
 
 from .errors import ParameterError
-from .io.modefile import ModeSet
-
-
-@dataclass
-class Image:
-    """A frame in the graph.
-
-    Attributes
-    ----------
-    rgba : ndarray of float32, shape (H, W, 4)
-        Scene-linear, premultiplied colour.
-    layers : dict of str to ndarray of float32, shape (H, W)
-        Data channels (``forward.u``, ``forward.v`` in pixels, ``holes`` in [0, 1]); never colour-managed.
-    """
-
-    rgba: np.ndarray
-    layers: dict[str, np.ndarray] = field(default_factory=dict)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.rgba.shape[:2]
+from .kinds import ModeSet
 
 
 class ModalBasis:

@@ -31,10 +31,15 @@ from typing import Any
 import fileseq
 import yaml
 
+from .cache import default_cache_dir
 from .errors import ParameterError, VfxmodalError
-from .graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op
+from .graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op, validate
 
 SCHEMA = 1
+#: most values a shot file may expand to (YAML aliases can make a small file huge)
+MAX_VALUES = 100_000
+#: largest shot file read, bytes
+MAX_BYTES = 4 * 2**20
 _VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
 
@@ -44,13 +49,6 @@ class ShotError(VfxmodalError):
     def __init__(self, path: str, problems: list[str]) -> None:
         self.problems = problems
         super().__init__("\n".join(problems) if problems else f"{path}: invalid shot file")
-
-
-def default_cache_dir() -> Path:
-    root = os.environ.get("VFXMODAL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "vfxmodal"
-    )
-    return Path(root)
 
 
 def parse_frames(text: Any) -> list[int]:
@@ -70,19 +68,50 @@ class _Loader:
     def __init__(self, name: str, variables: dict[str, str], problems: list[str]) -> None:
         self.name, self.variables, self.problems = name, variables, problems
         self.lines: dict[tuple, int] = {}
+        self.count = 0
 
     def build(self, node: yaml.Node, path: tuple = ()) -> Any:
-        self.lines[path] = node.start_mark.line + 1
+        self.count += 1
+        if self.count > MAX_VALUES or len(path) > 64:
+            raise ShotError(
+                self.name,
+                [
+                    f"{self.name}: more than {MAX_VALUES} values or nesting deeper than 64 (YAML aliases expand "
+                    f"to too much); refused (line {node.start_mark.line + 1})"
+                ],
+            )
+        self.lines.setdefault(path, node.start_mark.line + 1)
         if isinstance(node, yaml.MappingNode):
             out = {}
             for k, v in node.value:
+                if not isinstance(k, yaml.ScalarNode):
+                    self.problems.append(
+                        f"a mapping key must be a plain name ({self.name} line {k.start_mark.line + 1})"
+                    )
+                    continue
                 key = k.value
+                if key == "<<":
+                    self.problems.append(
+                        f"YAML merge keys (<<) are not supported ({self.name} line {k.start_mark.line + 1})"
+                    )
+                    continue
+                if key in out:
+                    where = ".".join(str(p) for p in path + (key,))
+                    self.problems.append(
+                        f"{where}: given twice (lines {self.lines[path + (key,)]} and {k.start_mark.line + 1}); "
+                        f"each key may appear once ({self.name} line {k.start_mark.line + 1})"
+                    )
+                    continue
                 self.lines[path + (key,)] = k.start_mark.line + 1
                 out[key] = self.build(v, path + (key,))
             return out
         if isinstance(node, yaml.SequenceNode):
             return [self.build(v, path + (i,)) for i, v in enumerate(node.value)]
-        value = yaml.constructor.SafeConstructor().construct_object(node, deep=True)
+        try:
+            value = yaml.constructor.SafeConstructor().construct_object(node, deep=True)
+        except yaml.YAMLError as exc:
+            self.problems.append(f"{getattr(exc, 'problem', exc)} ({self.name} line {node.start_mark.line + 1})")
+            return None
         if isinstance(value, str):
             value = self.substitute(value, node.start_mark.line + 1)
         return value
@@ -112,8 +141,16 @@ def load_shot(
     if not path.exists():
         raise ShotError(str(path), [f"{path}: no such shot file"])
     problems: list[str] = []
+    if path.is_dir():
+        raise ShotError(str(path), [f"{path}: is a folder, expected a shot file (YAML)"])
     try:
-        tree = yaml.compose(path.read_text())
+        if path.stat().st_size > MAX_BYTES:
+            raise ShotError(str(path), [f"{path}: {path.stat().st_size} bytes; a shot file is at most {MAX_BYTES}"])
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ShotError(str(path), [f"{path}: cannot read this shot file ({exc})"]) from None
+    try:
+        tree = yaml.compose(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" ({name} line {mark.line + 1})" if mark else ""
@@ -179,7 +216,15 @@ def load_shot(
         _check_cycles(instances, at, problems)
     if problems:
         raise ShotError(str(path), problems)
-    return Graph(shot, instances, Path(cache_dir) if cache_dir else default_cache_dir())
+    graph = Graph(shot, instances, Path(cache_dir) if cache_dir else default_cache_dir())
+    for node_name, param, message in validate(graph):
+        if param is None:
+            problems.append(f"{node_name}: {message} {at('nodes', node_name)}")
+        else:
+            problems.append(f"{node_name}.{param}: {message} {at('nodes', node_name, 'params', param)}")
+    if problems:
+        raise ShotError(str(path), problems)
+    return graph
 
 
 def _build_node(name: str, spec: Any, shot: Shot, at, problems: list[str]) -> NodeInstance | None:
@@ -196,29 +241,11 @@ def _build_node(name: str, spec: Any, shot: Shot, at, problems: list[str]) -> No
     raw = spec.get("params") or {}
     if not isinstance(raw, dict):
         problems.append(f"{name}.params: expected a mapping {at('nodes', name, 'params')}")
-        raw = {}
-    params: dict[str, Any] = {}
-    for key, value in raw.items():
-        where = at("nodes", name, "params", key)
-        if key not in ntype.params:
-            known = f"expected one of {', '.join(ntype.params)}" if ntype.params else f"{ntype.op} has none"
-            problems.append(f"{name}.{key}: unknown parameter of {ntype.op}; {known} {where}")
-            continue
-        decl = ntype.params[key]
-        try:
-            v = decl.coerce(value)
-        except ParameterError as exc:
-            problems.append(f"{name}.{key}: {exc} {where}")
-            continue
-        if decl.type == "path" and isinstance(v, str) and not os.path.isabs(v):
-            v = str(shot.folder / v)
-        params[key] = v
-    for key, decl in ntype.params.items():
-        if key not in params:
-            if decl.default is REQUIRED:
-                problems.append(f"{name}.{key}: required parameter of {ntype.op} is missing {at('nodes', name)}")
-            else:
-                params[key] = decl.default
+        return None
+    params, bad = coerce_params(ntype, raw, shot.folder)
+    for key, message in bad:
+        where = at("nodes", name, "params", key) if key in raw else at("nodes", name)
+        problems.append(f"{name}.{key}: {message} {where}")
     enabled = spec.get("enabled", True)
     try:
         enabled = ENABLED.coerce(enabled)
@@ -229,10 +256,38 @@ def _build_node(name: str, spec: Any, shot: Shot, at, problems: list[str]) -> No
     inputs: dict[str, list[str]] = {}
     if not isinstance(ups, dict):
         problems.append(f"{name}.inputs: expected a mapping of input names to node names {at('nodes', name, 'inputs')}")
-        ups = {}
+        return None
     for key, value in ups.items():
         inputs[key] = value if isinstance(value, list) else [value]
     return NodeInstance(name, ntype, params, inputs, enabled)
+
+
+def coerce_params(ntype, raw: dict, folder: Path) -> tuple[dict[str, Any], list[tuple[str, str]]]:
+    """A node's parameters from shot-file values: checked, converted, paths resolved against
+    ``folder``, defaults filled in. Returns them and the problems as (parameter, message)."""
+    params: dict[str, Any] = {}
+    problems: list[tuple[str, str]] = []
+    for key, value in raw.items():
+        if key not in ntype.params:
+            known = f"expected one of {', '.join(ntype.params)}" if ntype.params else f"{ntype.op} has none"
+            problems.append((key, f"unknown parameter of {ntype.op}; {known}"))
+            continue
+        decl = ntype.params[key]
+        try:
+            v = decl.coerce(value)
+        except ParameterError as exc:
+            problems.append((key, str(exc)))
+            continue
+        if decl.type == "path" and isinstance(v, str) and not os.path.isabs(v):
+            v = str(Path(folder) / v)
+        params[key] = v
+    for key, decl in ntype.params.items():
+        if key not in params and not any(k == key for k, _ in problems):
+            if decl.default is REQUIRED:
+                problems.append((key, f"required parameter of {ntype.op} is missing"))
+            else:
+                params[key] = decl.default
+    return params, problems
 
 
 def _check_inputs(instances: dict[str, NodeInstance], specs: dict, at, problems: list[str]) -> None:
@@ -256,8 +311,9 @@ def _check_inputs(instances: dict[str, NodeInstance], specs: dict, at, problems:
                         f"{name}.inputs.{key}: expects {decl[key].kind}, but {up} ({instances[up].type.op}) "
                         f"gives {instances[up].type.output} {where}"
                     )
+        unknown = set(inst.inputs) - set(decl)
         for key, d in decl.items():
-            if not d.optional and not inst.inputs.get(key):
+            if not d.optional and not inst.inputs.get(key) and not unknown:  # a misspelt input says it all
                 problems.append(f"{name}.inputs.{key}: required input ({d.kind}) is not connected {at('nodes', name)}")
         if not inst.enabled and (not decl or not inst.inputs.get(next(iter(decl)))):
             problems.append(

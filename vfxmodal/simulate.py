@@ -8,10 +8,11 @@ simulation is stable and exact at any frame rate.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
+
+from .kinds import ForceSource, Trajectory
 
 
 def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -87,55 +88,6 @@ def simulate(
 
 
 # --- forces and direct manipulation (paper §4.5) ----------------------------------------------
-
-
-@dataclass
-class ForceSource:
-    """One interaction on the object, in plate pixels and shot frames.
-
-    kind ``force``: a force at ``point`` along ``direction`` with a (keyframed) ``strength``
-    (px/s² per unit modal mass: a mode with |φ(p)| = 1 px deflects strength/ω² px statically),
-    acting from ``at[0]`` (default: always) until ``release`` (default: never) — a rider's weight.
-    kind ``impulse``: at each frame of ``at``, a velocity kick of ``strength`` px/s along the direction.
-    kind ``pull``: from ``at[0]`` until ``release`` the state is set so that ``point`` is displaced by
-    ``strength`` px along the direction (``maximize: displacement``, Eq. 15–16) or moves at
-    ``strength`` px/s (``maximize: velocity``, Eq. 17); after ``release`` the object rings freely.
-    """
-
-    kind: str
-    point: Callable[[float], np.ndarray]
-    direction: Callable[[float], np.ndarray]
-    strength: Callable[[float], float]
-    at: list[int] = field(default_factory=list)
-    release: int | None = None
-    maximize: str = "displacement"
-
-
-@dataclass
-class Trajectory:
-    """Simulated modal state at every shot frame.
-
-    Attributes
-    ----------
-    frames : list of int
-    state : ndarray, shape (T, K, 2)
-        Modal displacement ϱ and velocity ϱ̇ per frame and mode.
-    omega : ndarray, shape (K,)
-        Undamped natural angular frequencies (rad/s).
-    """
-
-    frames: list[int]
-    state: np.ndarray
-    omega: np.ndarray
-
-    def q(self, frame: int) -> np.ndarray:
-        """Complex modal coordinates q = ϱ − iϱ̇/ω at a shot frame (paper §4.4)."""
-        try:
-            n = self.frames.index(frame)
-        except ValueError:
-            raise ValueError(f"frame {frame} was not simulated") from None
-        s = self.state[n]
-        return s[:, 0] - 1j * s[:, 1] / self.omega
 
 
 def run(

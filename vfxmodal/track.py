@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import csv
 import os
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from .errors import ParameterError, VfxmodalError
+from .kinds import Track
 
 ORIGINS = ("top-left", "bottom-left")
 UNITS = ("pixels", "normalised")
@@ -30,37 +30,6 @@ UNITS = ("pixels", "normalised")
 
 class TrackError(VfxmodalError):
     """A track file that cannot be read, or a point that was lost."""
-
-
-@dataclass
-class Track:
-    """Tracked points over shot frames.
-
-    Attributes
-    ----------
-    frames : ndarray of int, shape (F,)
-        Consecutive shot frames.
-    points : ndarray of float, shape (F, N, 2)
-        (x, y) in plate pixels, top-left origin; NaN where a point is lost.
-    confidence : ndarray of float, shape (F, N)
-        1 for a sure position, 0 for a lost point.
-    """
-
-    frames: np.ndarray
-    points: np.ndarray
-    confidence: np.ndarray
-
-    def position(self, frame: float, index: int = 0) -> np.ndarray:
-        """(x, y) of a point at a (fractional) frame, linearly interpolated, held beyond the ends."""
-        f = np.clip(frame, self.frames[0], self.frames[-1])
-        i = min(int(np.floor(f - self.frames[0])), len(self.frames) - 2) if len(self.frames) > 1 else 0
-        if len(self.frames) == 1:
-            return self.points[0, index].copy()
-        t = f - self.frames[i]
-        return (1 - t) * self.points[i, index] + t * self.points[i + 1, index]
-
-    def lost(self, index: int = 0) -> list[int]:
-        return [int(f) for f, c in zip(self.frames, self.confidence[:, index], strict=True) if c <= 0]
 
 
 def lk_track(

@@ -17,93 +17,27 @@ amplitude in the mask), the quality figures ``vfxmodal/frequencyError`` (Hz) and
 ``vfxmodal/dampingError`` (standard errors of the modal fit), ``vfxmodal/snr`` (dB over the noise
 floor of the pixels that move most) and ``vfxmodal/mpc`` (modal phase collinearity, 0–1),
 ``vfxmodal/version`` and the analysis settings.
+
+Format version: ``vfxmodal/format`` (int) is :data:`FORMAT`. Files without it are format 1 (before
+the quality figures) and read unchanged, their figures unknown (NaN); reading any older file and
+writing it again with :func:`write_modes` upgrades it. A file of a newer format is refused with a
+message to update vfxmodal.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass, field
 from fractions import Fraction
 
 import numpy as np
 
 from ..errors import ModeFileError
+from ..kinds import Mode, ModeSet
 
 CHANNELS = ("x.real", "x.imag", "y.real", "y.imag")
-
-
-@dataclass
-class Mode:
-    """One image-space mode.
-
-    Attributes
-    ----------
-    frequency : float
-        Damped natural frequency in Hz.
-    damping : float
-        Modal damping ratio ξ (dimensionless); an upper bound when ``damping_resolved`` is False.
-    shape : ndarray of complex64, shape (H, W, 2)
-        Complex displacement (x, y) in pixels per unit modal coordinate.
-    damping_resolved : bool
-        Whether the spectral peak was wide enough to measure the damping.
-    power : float
-        Mean squared displacement amplitude inside the mask at this frequency, px².
-    mpc : float
-        Modal phase collinearity of the pixels that move significantly (1: a standing mode; noise ≪ 1).
-    snr_db : float
-        How far the pixels that move most rise above their noise floor at this frequency, dB.
-    frequency_error, damping_error : float
-        Standard errors of the modal fit (Hz, and as a damping ratio); NaN when unknown.
-    """
-
-    frequency: float
-    damping: float
-    shape: np.ndarray
-    damping_resolved: bool = True
-    power: float = 0.0
-    mpc: float = float("nan")
-    snr_db: float = float("nan")
-    frequency_error: float = float("nan")
-    damping_error: float = float("nan")
-
-
-@dataclass
-class ModeSet:
-    """An ordered set of modes with the plate facts needed to use them.
-
-    Attributes
-    ----------
-    modes : list of Mode
-        In ascending frequency.
-    fps : Fraction
-        Capture frame rate of the analysed plate.
-    roi : str or None
-        ``X,Y,W,H`` in source pixels when the analysis was cropped.
-    downscale : float
-        Downscale factor of the analysis (1 for full resolution).
-    attributes : dict
-        Further header attributes (provenance, analysis settings), written to every part.
-    """
-
-    modes: list[Mode]
-    fps: Fraction
-    roi: str | None = None
-    downscale: float = 1.0
-    attributes: dict = field(default_factory=dict)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(height, width) of the mode images."""
-        return self.modes[0].shape.shape[:2]
-
-    @property
-    def frequencies(self) -> np.ndarray:
-        return np.array([m.frequency for m in self.modes])
-
-    def stacked(self) -> np.ndarray:
-        """All shapes as one complex64 array of shape (K, H, W, 2)."""
-        return np.stack([m.shape for m in self.modes])
+#: the mode-file format written (1: no format attribute, no quality figures; 2: quality figures)
+FORMAT = 2
 
 
 def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
@@ -126,6 +60,7 @@ def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
             "frequency": float(m.frequency),
             "damping": float(m.damping),
             "framesPerSecond": Fraction(modeset.fps),
+            "vfxmodal/format": FORMAT,
             "compression": OpenEXR.ZIP_COMPRESSION,
             "vfxmodal/dampingResolved": int(bool(m.damping_resolved)),
             "vfxmodal/power": float(m.power),
@@ -172,9 +107,7 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
     for i, part in enumerate(f.parts):
         where = f"{path}: part {i} ({part.name()!r})"
         hdr = part.header
-        for key in ("frequency", "damping"):
-            if not isinstance(hdr.get(key), float):
-                raise ModeFileError(f"{where}: expected a float attribute '{key}'")
+        _check_header(hdr, where)
         missing = [c for c in CHANNELS if c not in part.channels]
         if missing:
             raise ModeFileError(f"{where}: missing channels {', '.join(missing)}")
@@ -193,10 +126,7 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
             )
         )
         if i == 0:
-            fr = hdr.get("framesPerSecond")
-            if fr is None:
-                raise ModeFileError(f"{where}: no framesPerSecond attribute")
-            fps = Fraction(int(fr[0]), int(fr[1])) if isinstance(fr, np.ndarray) else Fraction(fr)
+            fps = _fps(hdr, where)
             roi = hdr.get("vfxmodal/roi")
             downscale = float(hdr.get("vfxmodal/downscale", 1.0))
             attrs = {k: v for k, v in hdr.items() if k.startswith("vfxmodal/") and k not in _PER_MODE}
@@ -208,6 +138,63 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
     return ModeSet(modes=modes, fps=fps, roi=roi, downscale=downscale, attributes=attrs)
 
 
+def read_mode_header(path: str | os.PathLike) -> dict:
+    """What a mode file holds without reading its pixels: ``count``, ``fps`` (Fraction), ``shape``
+    (height, width), ``frequencies`` (Hz) and ``format``; raises ModeFileError as :func:`read_modes`."""
+    import OpenEXR
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ModeFileError(f"{path}: no such mode file")
+    try:
+        f = OpenEXR.File(path, header_only=True)
+        parts = list(f.parts)
+    except Exception as exc:
+        raise ModeFileError(f"{path}: cannot read this EXR ({exc})") from exc
+    if not parts:
+        raise ModeFileError(f"{path}: the file has no mode parts")
+    freqs = []
+    for i, part in enumerate(parts):
+        where = f"{path}: part {i} ({part.name()!r})"
+        _check_header(part.header, where)
+        freqs.append(part.header["frequency"])
+    if freqs != sorted(freqs):
+        raise ModeFileError(f"{path}: modes are not in ascending frequency: {freqs}")
+    lo, hi = parts[0].header["dataWindow"]
+    return {
+        "count": len(parts),
+        "fps": _fps(parts[0].header, f"{path}: part 0"),
+        "shape": (int(hi[1] - lo[1] + 1), int(hi[0] - lo[0] + 1)),
+        "frequencies": freqs,
+        "format": int(parts[0].header.get("vfxmodal/format", 1)),
+    }
+
+
+def _check_header(hdr: dict, where: str) -> None:
+    fmt = hdr.get("vfxmodal/format", 1)
+    if not isinstance(fmt, int) or fmt > FORMAT:
+        raise ModeFileError(
+            f"{where}: mode-file format {fmt!r} is newer than this vfxmodal reads ({FORMAT}); update it"
+        )
+    for key in ("frequency", "damping"):
+        if not isinstance(hdr.get(key), float):
+            raise ModeFileError(f"{where}: expected a float attribute '{key}'")
+    if not (np.isfinite(hdr["frequency"]) and hdr["frequency"] > 0):
+        raise ModeFileError(f"{where}: frequency must be a positive number of Hz, got {hdr['frequency']!r}")
+    if not (np.isfinite(hdr["damping"]) and hdr["damping"] >= 0):
+        raise ModeFileError(f"{where}: damping must be a ratio >= 0, got {hdr['damping']!r}")
+
+
+def _fps(hdr: dict, where: str) -> Fraction:
+    fr = hdr.get("framesPerSecond")
+    if fr is None:
+        raise ModeFileError(f"{where}: no framesPerSecond attribute")
+    fps = Fraction(int(fr[0]), int(fr[1])) if isinstance(fr, np.ndarray) else Fraction(fr)
+    if fps <= 0:
+        raise ModeFileError(f"{where}: framesPerSecond must be positive, got {fps}")
+    return fps
+
+
 #: per-mode quality figures: header attribute → Mode field
 _QUALITY = {
     "vfxmodal/mpc": "mpc",
@@ -215,4 +202,11 @@ _QUALITY = {
     "vfxmodal/frequencyError": "frequency_error",
     "vfxmodal/dampingError": "damping_error",
 }
-_PER_MODE = {"vfxmodal/dampingResolved", "vfxmodal/power", "vfxmodal/roi", "vfxmodal/downscale", *_QUALITY}
+_PER_MODE = {
+    "vfxmodal/format",
+    "vfxmodal/dampingResolved",
+    "vfxmodal/power",
+    "vfxmodal/roi",
+    "vfxmodal/downscale",
+    *_QUALITY,
+}

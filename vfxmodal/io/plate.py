@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from fractions import Fraction
@@ -22,14 +21,15 @@ import cv2
 import fileseq
 import numpy as np
 
+from ..colour import linear_to_srgb
 from ..errors import ParameterError, PlateError
+from .sequence import as_pattern, files_on_disk, is_pattern
 
 log = logging.getLogger("vfxmodal")
 
 VIDEO_EXTENSIONS = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm", ".mxf"}
 IMAGE_EXTENSIONS = {".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".dpx", ".bmp"}
 _LUMA = np.array([0.0722, 0.7152, 0.2126], np.float32)  # Rec. 709 weights in OpenCV's BGR order
-_PATTERN = re.compile(r"#+|%0?(\d*)d|@+")
 
 
 @dataclass(frozen=True)
@@ -70,10 +70,6 @@ def parse_frame_range(text: str | None) -> tuple[int, int] | None:
     return frames[0], frames[-1]
 
 
-def _is_pattern(path: str) -> bool:
-    return bool(_PATTERN.search(os.path.basename(path)))
-
-
 class Plate:
     """A video file or an image sequence, read frame by frame.
 
@@ -109,7 +105,7 @@ class Plate:
         self.downscale = float(downscale)
         self.roi = Roi.parse(roi) if isinstance(roi, str | list | tuple) else roi
         ext = os.path.splitext(self.path)[1].lower()
-        if _is_pattern(self.path) or ext in IMAGE_EXTENSIONS:
+        if is_pattern(self.path) or ext in IMAGE_EXTENSIONS:
             self.kind = "sequence"
             self._open_sequence(ext)
         elif ext in VIDEO_EXTENSIONS:
@@ -144,37 +140,51 @@ class Plate:
     def _open_video(self) -> None:
         if not os.path.exists(self.path):
             raise PlateError(f"{self.path}: no such file")
-        cap = cv2.VideoCapture(self.path)
+        import av
+        import imageio.v3 as iio
+
         try:
-            if not cap.isOpened():
-                raise PlateError(f"{self.path}: cannot open this video (not a video, or an unsupported codec)")
-            n = int(round(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
-            w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
-            h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
-            fps = cap.get(cv2.CAP_PROP_FPS)
-            ok, _ = cap.read()
-        finally:
-            cap.release()
-        if not ok or n <= 0 or w <= 0 or h <= 0:
+            self._reader = iio.imopen(self.path, "r", plugin="pyav")
+            stream = self._reader._video_stream
+            n = int(stream.frames or 0)
+            w, h = int(stream.codec_context.width), int(stream.codec_context.height)
+            rate = stream.average_rate or stream.guessed_rate
+            first = self._reader.read(index=0, format="bgr24")
+        except (OSError, av.FFmpegError, ValueError, IndexError, StopIteration) as exc:
+            raise PlateError(
+                f"{self.path}: cannot open this video (not a video, or an unsupported codec: {exc})"
+            ) from None
+        if n <= 0:  # the container does not say: count the packets (no decoding)
+            with av.open(self.path) as container:
+                n = sum(1 for pk in container.demux(video=0) if pk.size)
+        if first is None or n <= 0 or w <= 0 or h <= 0:
             raise PlateError(f"{self.path}: the video has no decodable frames")
         self.source_width, self.source_height = w, h
-        self.container_fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else None
+        fps = float(rate) if rate else 0.0
+        self.container_fps = fps if np.isfinite(fps) and fps > 0 else None
         self._all_frames = list(range(1, n + 1))
+
+    def _read_video_frame(self, number: int) -> np.ndarray:
+        """Frame ``number`` (1-based) as BGR uint8: a seek to the keyframe before it, then decoding."""
+        try:
+            return self._reader.read(index=number - 1, format="bgr24")
+        except (StopIteration, IndexError, EOFError) as exc:
+            raise PlateError(
+                f"{self.path}: frame {number}: the video ended early (the container says {self._all_frames[-1]} frames)"
+            ) from exc
+        except Exception as exc:  # av.FFmpegError and friends: a damaged stream
+            raise PlateError(f"{self.path}: frame {number}: cannot decode ({exc})") from exc
 
     def _open_sequence(self, ext: str) -> None:
         path = self.path
-        if not _is_pattern(path):
+        if not is_pattern(path):
             if not os.path.exists(path):
                 raise PlateError(f"{path}: no such file")
-            # one file of a sequence: turn its trailing frame number into a pattern
-            m = re.search(r"(\d+)(\.[^.]+)$", path)
-            if m is None:
+            if as_pattern(path) is None:
                 raise PlateError(f"{path}: a single image is not a plate; give a sequence like plate.####.png")
-            path = path[: m.start(1)] + "#" * len(m.group(1)) + m.group(2)
-        try:
-            seq = fileseq.findSequenceOnDisk(path, pad_style=fileseq.PAD_STYLE_HASH1)
-        except Exception as exc:
-            raise PlateError(f"{self.path}: no frames on disk match this pattern") from exc
+        seq = files_on_disk(path)
+        if seq is None:
+            raise PlateError(f"{self.path}: no frames on disk match this pattern")
         self._seq = seq
         self._all_frames = list(seq.frameSet() or [])
         if not self._all_frames:
@@ -271,26 +281,10 @@ class Plate:
         return np.ascontiguousarray(img, dtype=np.float32)
 
     def _iter_raw(self) -> Iterator[tuple[int, np.ndarray, str]]:
-        if self.kind == "video":
-            cap = cv2.VideoCapture(self.path)
-            try:
-                index = 1
-                while index < self.frame_numbers[0]:
-                    if not cap.grab():
-                        raise PlateError(f"{self.path}: the video ended at frame {index - 1} while seeking")
-                    index += 1
-                for number in self.frame_numbers:
-                    ok, img = cap.read()
-                    if not ok:
-                        raise PlateError(
-                            f"{self.path}: frame {number}: the video ended early (the container says "
-                            f"{self._all_frames[-1]} frames)"
-                        )
-                    yield number, img, self.path
-            finally:
-                cap.release()
-        else:
-            for number in self.frame_numbers:
+        for number in self.frame_numbers:
+            if self.kind == "video":
+                yield number, self._read_video_frame(number), self.path
+            else:
                 yield number, self._read_sequence_frame(number), self._seq.frame(number)
 
     def iter_luma(self) -> Iterator[np.ndarray]:
@@ -305,16 +299,9 @@ class Plate:
         """
         number = self.first_frame if number is None else number
         if self.kind == "video":
-            cap = cv2.VideoCapture(self.path)
-            try:
-                for _ in range(number - 1):
-                    cap.grab()
-                ok, img = cap.read()
-            finally:
-                cap.release()
-            if not ok:
-                raise PlateError(f"{self.path}: frame {number}: cannot decode")
-            where = self.path
+            if not 1 <= number <= self._all_frames[-1]:
+                raise PlateError(f"{self.path}: frame {number} is outside the video's frames 1-{self._all_frames[-1]}")
+            img, where = self._read_video_frame(number), self.path
         else:
             img, where = self._read_sequence_frame(number), self._seq.frame(number)
         if img.ndim == 2:
@@ -347,5 +334,4 @@ def _read_exr_luma_rgb(fname: str) -> np.ndarray:
     else:
         raise PlateError(f"{fname}: no R,G,B or Y channels (found {', '.join(sorted(ch))})")
     # scene-linear to a display-like encoding, so noise and contrast behave as in video
-    img = np.clip(img, 0, None)
-    return np.where(img <= 0.0031308, 12.92 * img, 1.055 * np.power(img, 1 / 2.4) - 0.055).astype(np.float32)
+    return linear_to_srgb(img)

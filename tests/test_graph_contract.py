@@ -1,0 +1,170 @@
+"""The graph's contract: every input of a node moves its hash, nothing else does; kinds are checked;
+the code that computed a value is part of its key."""
+
+import shutil
+import textwrap
+
+import numpy as np
+import pytest
+
+from vfxmodal import fingerprint, graph
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph import REQUIRED, GraphError, NodeError, available_ops, load_op
+from vfxmodal.testing import NodeHarness
+
+#: required parameters of the built-ins, as a shot file would give them (files from `staged`)
+REQUIRED_PARAMS = {
+    "read": {"path": "plate.####.png"},
+    "modes": {"path": "modes.exr"},
+    "attach": {"element": "robot.png"},
+    "write": {"path": "out/r.####.exr"},
+}
+CANDIDATES = {
+    "float": [0.37, 0.5, 2.0, 7.0],
+    "int": [2, 3, 1002, 9],
+    "str": ["5", "1-5", "abc"],
+    "vec2": [[1.0, 2.0], [3.0, -1.0]],
+    "points": [[[1.0, 2.0]], [[5.0, 6.0], [7.0, 8.0]]],
+    "floats": [0.5, [0.25, 0.75]],
+    "frames": [[1002], [1003, 1005]],
+    "path": ["plate/plate.####.png", "hand_matte.png", "track.csv"],
+}
+
+
+def _nudged(decl, default):
+    if decl.type == "bool":
+        return [not default]
+    if decl.type == "choice":
+        return [c for c in decl.choices if c != default][:1]
+    out = []
+    for value in CANDIDATES[decl.type]:
+        try:
+            if decl.coerce(value) != default:
+                out.append(value)
+        except ParameterError:
+            continue
+    return out[:1]
+
+
+def _harness(op, staged, params=None, **kw):
+    base = dict(REQUIRED_PARAMS.get(op, {}))
+    base.update(params or {})
+    inputs = {name: f"stand-in for {name}" for name in load_op(op).inputs}
+    return NodeHarness(op, inputs=inputs, params=base, folder=staged, **kw)
+
+
+@pytest.mark.parametrize("op", sorted(available_ops()))
+def test_every_parameter_moves_the_hash_and_nothing_else_does(op, staged):
+    node = load_op(op)
+    base = _harness(op, staged)
+    h0 = base.hash(1001)
+    assert _harness(op, staged).hash(1001) == h0  # deterministic
+    nudged = 0
+    for name, decl in node.params.items():
+        default = base.node.params[name]
+        for value in _nudged(decl, default):
+            h = _harness(op, staged, {name: value}).hash(1001)
+            assert h != h0, f"{op}.{name} = {value!r} does not change the hash"
+            nudged += 1
+    assert nudged == len(node.params)  # every parameter was nudged
+    if node.inputs:  # a different upstream value moves it too
+        first = next(iter(node.inputs))
+        other = dict(base.graph.nodes[f"{first}_0"].params, token="another")
+        base.graph.nodes[f"{first}_0"].params = other
+        base.graph._hashes.clear()
+        assert base.hash(1001) != h0
+    if node.reads_shot:
+        assert _harness(op, staged, fps=25).hash(1001) != h0
+    per_frame = node.per_frame and node.reads_frame(base.node.params, 1001) is not None
+    assert (base.hash(1002) != base.hash(1001)) == per_frame
+
+
+def test_a_file_edit_moves_the_hash_of_the_node_reading_it_in_every_path_form(staged):
+    forms = ["plate.####.png", "plate.%04d.png", "plate.1001.png", "plate.@@@@.png"]
+    before = {f: _harness("read", staged, {"path": f}).hash(1001) for f in forms}
+    (staged / "plate.1007.png").write_bytes((staged / "plate.1008.png").read_bytes() + b"\0")
+    after = {f: _harness("read", staged, {"path": f}).hash(1001) for f in forms}
+    assert all(before[f] != after[f] for f in forms)
+    # the unrelated mode file changing does not move the plate's hash
+    again = _harness("read", staged, {"path": forms[0]}).hash(1001)
+    shutil.copy(staged / "modes.exr", staged / "modes2.exr")
+    (staged / "modes.exr").write_bytes((staged / "modes2.exr").read_bytes())
+    assert _harness("read", staged, {"path": forms[0]}).hash(1001) == again
+
+
+def test_the_code_of_a_node_is_in_its_hash(staged, tmp_path, monkeypatch):
+    folder = tmp_path / "plugins"
+    folder.mkdir()
+    source = textwrap.dedent(
+        """
+        from vfxmodal.graph import Input, NodeType, Param
+
+        class Gain(NodeType):
+            op = "gain"
+            inputs = {"image": Input("image")}
+            params = {"k": Param("float", 2.0)}
+            output = "image"
+            per_frame = True
+
+            def compute(self, ctx):
+                img = ctx.input("image")
+                return type(img)(img.rgba * ctx.value("k"), dict(img.layers))
+
+        NODE = Gain
+        """
+    )
+    (folder / "gain.py").write_text(source)
+    monkeypatch.setenv("VFXMODAL_NODE_PATH", str(folder))
+    monkeypatch.setattr(graph, "_LOADED", {})
+    fingerprint.clear()
+    h1 = _harness("gain", staged).hash(1001)
+    (folder / "gain.py").write_text(source.replace("* ctx.value", "* 1.0 * ctx.value"))  # a "bug fix"
+    monkeypatch.setattr(graph, "_LOADED", {})
+    fingerprint.clear()
+    assert _harness("gain", staged).hash(1001) != h1
+    fingerprint.clear()
+
+
+def test_code_fingerprints_cover_the_library_and_not_the_app():
+    from vfxmodal.fingerprint import _closure
+
+    files = {p.rsplit("/", 1)[-1] for p in _closure("vfxmodal.nodes.mode_bank")}
+    assert {"flow.py", "spectra.py", "pyramid.py", "extract.py", "peaks.py", "plate.py"} <= files
+    assert not files & {"cli.py", "demo.py", "report.py", "testing.py"}
+
+
+def test_an_output_of_the_wrong_kind_is_an_error_naming_the_node(tmp_path, monkeypatch):
+    (tmp_path / "liar.py").write_text(
+        "from vfxmodal.graph import NodeType\n"
+        "class Liar(NodeType):\n    op = 'liar'\n    output = 'image'\n"
+        "    def compute(self, ctx):\n        return 'a string'\nNODE = Liar\n"
+    )
+    monkeypatch.setenv("VFXMODAL_NODE_PATH", str(tmp_path))
+    monkeypatch.setattr(graph, "_LOADED", {})
+    with pytest.raises(NodeError, match=r"test: node \(liar\): returned str, but its output kind 'image' is Image"):
+        NodeHarness("liar").evaluate()
+
+
+def test_a_plugin_with_an_unknown_kind_or_a_bug_is_told_apart(tmp_path, monkeypatch):
+    (tmp_path / "odd.py").write_text(
+        "from vfxmodal.graph import NodeType\nclass Odd(NodeType):\n    op = 'odd'\n    output = 'mesh'\nNODE = Odd\n"
+    )
+    (tmp_path / "boom.py").write_text(
+        "from vfxmodal.graph import NodeType\nclass Boom(NodeType):\n    op = 'boom'\n    output = 'image'\n"
+        "    def compute(self, ctx):\n        return 1 / 0\nNODE = Boom\n"
+    )
+    monkeypatch.setenv("VFXMODAL_NODE_PATH", str(tmp_path))
+    monkeypatch.setattr(graph, "_LOADED", {})
+    with pytest.raises(GraphError, match="output has kind 'mesh', which is not registered"):
+        load_op("odd")
+    with pytest.raises(NodeError, match=r"node \(boom\): internal error: ZeroDivisionError") as err:
+        NodeHarness("boom").evaluate()
+    assert err.value.internal and isinstance(err.value.__cause__, ZeroDivisionError)
+
+
+def test_required_parameters_are_declared(staged):
+    for op in available_ops():
+        node = load_op(op)
+        required = {k for k, p in node.params.items() if p.default is REQUIRED}
+        assert required == set(REQUIRED_PARAMS.get(op, {})), op
+    assert np.isfinite(1.0)

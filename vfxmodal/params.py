@@ -1,0 +1,159 @@
+"""Node parameters: a type, a default, units, and the constraints a value must meet.
+
+A :class:`Param` checks a shot-file value as it is read (type, range, non-zero, a validator); what
+depends on other parameters or on the inputs (a damping list as long as the mode count, a
+frequency below Nyquist) is checked by the node type's ``check`` during validation
+(:func:`vfxmodal.graph.validate`). Both run before any heavy computation, in ``vfxmodal validate``
+as in ``render``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .curves import Curve
+from .errors import ParameterError
+
+REQUIRED = object()
+PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "points", "floats", "frames")
+
+
+@dataclass(frozen=True)
+class Param:
+    """A typed node parameter.
+
+    ``type`` is one of float, int, bool, str, path (resolved against the shot file), choice (one of
+    ``choices``), vec2 ([x, y]), points (a list of [x, y]), floats (a number, or a list of numbers:
+    one per mode) and frames (a frame number or list of frame numbers). ``keyframe`` params also
+    accept a curve.
+
+    Constraints: ``min`` / ``max`` bound every number of the value (each key of a curve, each entry of
+    a list; ``min`` is exclusive when ``above`` is true); ``nonzero`` refuses a zero vector; ``check``
+    is a validator returning a sentence on what is wrong (or None); a ``path`` that the node reads
+    must exist, one it ``writes`` must have a folder that can be made.
+    """
+
+    type: str
+    default: Any = REQUIRED
+    doc: str = ""
+    units: str = ""
+    keyframe: bool = False
+    choices: tuple = ()
+    #: a path the node writes (not fingerprinted: its contents are the node's result, not its input)
+    writes: bool = False
+    min: float | None = None
+    max: float | None = None
+    above: bool = False
+    nonzero: bool = False
+    check: Callable[[Any], str | None] | None = None
+
+    def coerce(self, value: Any) -> Any:
+        """Check and convert a shot-file value; raises ParameterError with what was expected."""
+        if value is None and self.default is None:
+            return None
+        if self.keyframe and isinstance(value, dict):
+            curve = Curve.parse(value)
+            want = 2 if self.type == "vec2" else 0
+            size = curve.keys[0].value.size if curve.keys[0].value.ndim else 0
+            if size != want:
+                raise ParameterError(f"expected keys with {'[x, y] values' if want else 'numbers'}")
+            for key in curve.keys:
+                self._constrain(key.value.tolist(), f"the key at frame {key.frame:g}: ")
+            return curve
+        out = self._convert(value)
+        self._constrain(out)
+        return out
+
+    def _convert(self, value: Any) -> Any:
+        t = self.type
+        if t in ("float", "int"):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+                raise ParameterError(f"expected {'an integer' if t == 'int' else 'a number'}, got {value!r}")
+            if t == "int" and float(value) != int(value):
+                raise ParameterError(f"expected an integer, got {value!r}")
+            return int(value) if t == "int" else float(value)
+        if t == "bool":
+            if not isinstance(value, bool):
+                raise ParameterError(f"expected true or false, got {value!r}")
+            return value
+        if t in ("str", "path"):
+            if not isinstance(value, str) or not value or "\0" in value:
+                raise ParameterError(f"expected a {'path' if t == 'path' else 'string'}, got {value!r}")
+            return value
+        if t == "choice":
+            if not isinstance(value, str | int | float) or value not in self.choices:
+                raise ParameterError(f"expected one of {', '.join(map(str, self.choices))}, got {value!r}")
+            return value
+        if t == "vec2":
+            if not (isinstance(value, list | tuple) and len(value) == 2 and all(_is_num(v) for v in value)):
+                raise ParameterError(f"expected [x, y], got {value!r}")
+            return [float(v) for v in value]
+        if t == "points":
+            ok = (
+                isinstance(value, list)
+                and value
+                and all(isinstance(p, list | tuple) and len(p) == 2 and all(_is_num(v) for v in p) for p in value)
+            )
+            if not ok:
+                raise ParameterError(f"expected a list of [x, y] points, got {value!r}")
+            return [[float(v) for v in p] for p in value]
+        if t == "floats":
+            if _is_num(value):
+                return float(value)
+            if isinstance(value, list) and value and all(_is_num(v) for v in value):
+                return [float(v) for v in value]
+            raise ParameterError(f"expected a number or a list of numbers, got {value!r}")
+        if t == "frames":
+            vals = value if isinstance(value, list) else [value]
+            if not vals or not all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+                raise ParameterError(f"expected a frame number or a list of them, got {value!r}")
+            return list(vals)
+        raise ParameterError(f"unknown parameter type {t!r}")
+
+    def _constrain(self, value: Any, where: str = "") -> None:
+        numbers = [float(v) for v in np.ravel(np.asarray(value, dtype=object)) if _is_num(v)]
+        if self.type in ("float", "int", "floats", "vec2", "points") and numbers:
+            lo, hi = self.min, self.max
+            if lo is not None and any((v <= lo) if self.above else (v < lo) for v in numbers):
+                bad = next(v for v in numbers if (v <= lo if self.above else v < lo))
+                raise ParameterError(f"{where}expected {'>' if self.above else '>='} {lo:g}, got {bad:g}")
+            if hi is not None and any(v > hi for v in numbers):
+                raise ParameterError(f"{where}expected <= {hi:g}, got {next(v for v in numbers if v > hi):g}")
+        if self.nonzero and self.type == "vec2" and numbers and np.hypot(*numbers[:2]) < 1e-12:
+            raise ParameterError(f"{where}a direction must not be zero, got {value!r}")
+        if self.check is not None:
+            problem = self.check(value)
+            if problem:
+                raise ParameterError(f"{where}{problem}")
+
+    def describe(self) -> str:
+        """The constraints in words, for ``vfxmodal nodes``."""
+        parts = []
+        if self.min is not None:
+            parts.append(f"{'>' if self.above else '>='} {self.min:g}")
+        if self.max is not None:
+            parts.append(f"<= {self.max:g}")
+        if self.nonzero:
+            parts.append("not zero")
+        return ", ".join(parts)
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and bool(np.isfinite(v))
+
+
+@dataclass(frozen=True)
+class Input:
+    """A named input: the kind of value it takes (``image``, ``modes``, ``state``, ...)."""
+
+    kind: str
+    doc: str = ""
+    optional: bool = False
+    many: bool = False
+
+
+ENABLED = Param("bool", True, "when false the node passes its first input through")
