@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from vfxmodal import Plate, compute_mode_bank, extract_shapes, select_peaks
-from vfxmodal.pyramid import SteerablePyramid
-from vfxmodal.synthetic import bar_scene, write_video
+from vfxmodal.math.pyramid import SteerablePyramid
+from vfxmodal.math.synthetic import bar_scene, write_video
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"
 

@@ -15,11 +15,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vfxmodal.farm import render
+from vfxmodal.graph.render_loop import render
+from vfxmodal.graph.shot import load_shot
 from vfxmodal.io.exr import exr_channels, write_exr
 from vfxmodal.io.modefile import Mode, ModeSet, write_modes
-from vfxmodal.render import ModalBasis, forward_warp
-from vfxmodal.shot import load_shot
+from vfxmodal.math.synthesis import ModalBasis, forward_warp
 
 H, W, FRAMES = 720, 1280, 24
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from vfxmodal.colour import srgb_to_linear
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.kinds import Image
-from vfxmodal.render import ModalBasis
+from vfxmodal.graph.kinds import Image
+from vfxmodal.math.colour import srgb_to_linear
+from vfxmodal.math.synthesis import ModalBasis
 
 
 def load_element(path: str) -> np.ndarray:

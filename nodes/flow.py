@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from vfxmodal.extract import DEFAULT_SIGMA
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.kinds import FlowSpec
+from vfxmodal.graph.kinds import FlowSpec
+from vfxmodal.math.extract import DEFAULT_SIGMA
 
 
 class Flow(NodeType):

@@ -7,7 +7,7 @@ import scipy.ndimage as ndi
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.kinds import ForceSource
+from vfxmodal.graph.kinds import ForceSource
 
 
 class ForceTrack(NodeType):

@@ -7,7 +7,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.kinds import Image
+from vfxmodal.graph.kinds import Image
 
 
 class Frame(NodeType):

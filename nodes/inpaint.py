@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.kinds import Image
-from vfxmodal.render import inpaint
+from vfxmodal.graph.kinds import Image
+from vfxmodal.math.synthesis import inpaint
 
 
 class Inpaint(NodeType):

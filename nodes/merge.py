@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.kinds import Image
+from vfxmodal.graph.kinds import Image
 
 
 class Merge(NodeType):

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from vfxmodal.extract import compute_mode_bank
 from vfxmodal.graph import Input, NodeType
 from vfxmodal.io.mask import read_mask
+from vfxmodal.math.extract import compute_mode_bank
 
 
-class ModeBank(NodeType):
+class ModeBankNode(NodeType):
     op = "mode_bank"
     doc = "Streams the plate once: flow, filter, and the power spectrum inside the mask (paper §4.1)."
     inputs = {"flow": Input("flow", "how to measure the displacements")}
@@ -22,4 +22,4 @@ class ModeBank(NodeType):
         return compute_mode_bank(plate, mask, method=spec.method, sigma=spec.sigma, levels=spec.levels)
 
 
-NODE = ModeBank
+NODE = ModeBankNode

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from vfxmodal.graph import NodeType, Param
-from vfxmodal.kinds import Clip
+from vfxmodal.graph.kinds import Clip
 
 
 class Read(NodeType):

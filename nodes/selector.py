@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from vfxmodal.errors import VfxmodalError
-from vfxmodal.extract import check_selection, extract_shapes, select_peaks
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.peaks import parse_frequency_list
+from vfxmodal.math.extract import DEFAULT_COUNT, check_selection, extract_shapes, select_peaks
+from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB, parse_frequency_list
 
 
 class Selector(NodeType):
@@ -15,9 +15,11 @@ class Selector(NodeType):
     params = {
         "fmin": Param("float", None, "lowest frequency searched", units="Hz", min=0),
         "fmax": Param("float", None, "highest frequency searched (default Nyquist)", units="Hz", min=0, above=True),
-        "count": Param("int", 5, "modes picked automatically", min=1, max=64),
+        "count": Param("int", DEFAULT_COUNT, "modes picked automatically", min=1, max=64),
         "freqs": Param("str", None, "explicit frequencies and ranges, e.g. '64,128' or '72-92'"),
-        "prominence": Param("float", 3.0, "minimum prominence of an automatic peak", units="dB", min=0),
+        "prominence": Param(
+            "float", DEFAULT_PROMINENCE_DB, "minimum prominence of an automatic peak", units="dB", min=0
+        ),
     }
     output = "modes"
     version = 2  # 2: shape tests, pole fit, quality figures (cache entries of 1 are not reused)

@@ -6,8 +6,9 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.render import ModalBasis
-from vfxmodal.simulate import run
+from vfxmodal.io.plate import Roi
+from vfxmodal.math.simulate import run
+from vfxmodal.math.synthesis import ModalBasis
 
 
 def per_mode(value, count: int, name: str) -> np.ndarray:
@@ -53,7 +54,8 @@ class Simulate(NodeType):
         damp = ctx.value("damping")
         dampings = per_mode(damp, k, "damping") if damp is not None else np.array([m.damping for m in modeset.modes])
         basis = ModalBasis(modeset)
-        x0, y0 = (int(v) for v in modeset.roi.split(",")[:2]) if modeset.roi else (0, 0)
+        roi = Roi.parse(str(modeset.roi)) if modeset.roi else None
+        x0, y0 = (roi.x, roi.y) if roi else (0, 0)
         ds = modeset.downscale
 
         def shape_at(p):  # plate pixels → the mode file's grid

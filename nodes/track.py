@@ -8,7 +8,7 @@ import fileseq
 
 from vfxmodal.errors import ParameterError, VfxmodalError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.track import ORIGINS, UNITS, lk_track, read_track
+from vfxmodal.math.track import ORIGINS, UNITS, lk_track, read_track
 
 log = logging.getLogger("vfxmodal")
 

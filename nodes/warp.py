@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.kinds import Image
-from vfxmodal.render import ModalBasis, forward_warp
+from vfxmodal.graph.kinds import Image
+from vfxmodal.math.synthesis import ModalBasis, forward_warp
 
 
 class Warp(NodeType):

@@ -7,9 +7,9 @@ import os
 from vfxmodal import __version__
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
+from vfxmodal.graph.kinds import WriteJob
 from vfxmodal.io.exr import COMPRESSIONS, exr_channels
 from vfxmodal.io.sequence import frame_path
-from vfxmodal.kinds import WriteJob
 
 
 class Write(NodeType):

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 import pytest
 
-from vfxmodal import cli
+from vfxmodal.app import cli
 
 GOOD = """\
 vfxmodal: 1

@@ -11,8 +11,8 @@ import time
 import numpy as np
 import pytest
 
-from vfxmodal import graph
-from vfxmodal.cache import DiskCache, MemoryCache, decode, encode, nbytes, parse_size
+from vfxmodal.graph import engine as graph
+from vfxmodal.graph.cache import DiskCache, MemoryCache, decode, encode, nbytes, parse_size
 from vfxmodal.io.modefile import Mode, ModeSet
 from vfxmodal.testing import NodeHarness
 
@@ -20,7 +20,7 @@ PLUGIN = """
 import os
 import numpy as np
 from vfxmodal.graph import NodeType, Param
-from vfxmodal.kinds import Mode, ModeSet
+from vfxmodal.graph.kinds import Mode, ModeSet
 
 class Slow(NodeType):
     op = "slow"
@@ -108,16 +108,16 @@ def test_an_old_pickle_in_the_cache_is_never_loaded_and_prune_removes_it(slow, t
     run()
     assert not marker.exists()
     out = subprocess.run(
-        [sys.executable, "-m", "vfxmodal.cli", "cache", "info", "--cache", str(cache)], capture_output=True, text=True
+        [sys.executable, "-m", "vfxmodal", "cache", "info", "--cache", str(cache)], capture_output=True, text=True
     )
     assert out.returncode == 0 and "entries  1," in out.stdout and "unusable 1," in out.stdout, out.stdout
     out = subprocess.run(
-        [sys.executable, "-m", "vfxmodal.cli", "cache", "prune", "--cache", str(cache)], capture_output=True, text=True
+        [sys.executable, "-m", "vfxmodal", "cache", "prune", "--cache", str(cache)], capture_output=True, text=True
     )
     assert out.returncode == 0 and "removed  1 entries" in out.stdout
     assert not list(cache.glob("*.pkl")) and len([p for p in cache.iterdir()]) == 1
     out = subprocess.run(
-        [sys.executable, "-m", "vfxmodal.cli", "cache", "prune", "--all", "--cache", str(cache)],
+        [sys.executable, "-m", "vfxmodal", "cache", "prune", "--all", "--cache", str(cache)],
         capture_output=True,
         text=True,
     )

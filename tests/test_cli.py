@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vfxmodal import read_modes, write_modes
-from vfxmodal.cli import main
+from vfxmodal.app.cli import main
 from vfxmodal.errors import ModeFileError
 from vfxmodal.io.modefile import Mode, ModeSet
 
@@ -18,7 +18,7 @@ CHECKER = Path(__file__).resolve().parents[2] / "shared" / "tools" / "check-mode
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "vfxmodal.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "vfxmodal", *map(str, args)], capture_output=True, text=True)
 
 
 def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path):

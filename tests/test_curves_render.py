@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from vfxmodal.curves import Curve
 from vfxmodal.errors import ParameterError
-from vfxmodal.render import forward_warp, inpaint
+from vfxmodal.math.curves import Curve
+from vfxmodal.math.synthesis import forward_warp, inpaint
 
 
 def test_curve_interpolations_and_extrapolation():

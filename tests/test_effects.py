@@ -5,11 +5,11 @@ import OpenEXR
 import pytest
 import scipy.optimize
 
+from vfxmodal.graph.shot import load_shot
 from vfxmodal.io.modefile import Mode, ModeSet, write_modes
-from vfxmodal.render import ModalBasis
-from vfxmodal.shot import load_shot
-from vfxmodal.synthetic import bar_scene, forcetree_scene
-from vfxmodal.track import Track, lk_track, read_track, write_track
+from vfxmodal.math.synthesis import ModalBasis
+from vfxmodal.math.synthetic import bar_scene, forcetree_scene
+from vfxmodal.math.track import Track, lk_track, read_track, write_track
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)
 
@@ -61,7 +61,7 @@ def test_nuke_convention_is_y_up_with_pixel_centres_at_half(tmp_path):
 
 def single_mode_project(tmp_path, frequency=3.0, damping=0.02, black=False):
     scene = bar_scene(width=160, height=90, frames=20, seed=11)
-    from vfxmodal.synthetic import write_sequence
+    from vfxmodal.math.synthetic import write_sequence
 
     write_sequence(tmp_path / "plate", scene)
     if black:
@@ -110,7 +110,7 @@ def test_the_attached_anchor_lands_on_the_displaced_path(tmp_path):
     graph = load_shot(tmp_path / "rider.yaml", cache_dir=tmp_path / "c")
     basis = ModalBasis(graph.evaluate("modes", 1001), (90, 160))
     sim = graph.evaluate("sim", 1001)
-    from vfxmodal.curves import Curve
+    from vfxmodal.math.curves import Curve
 
     path = Curve.parse({"keys": [[1001, [40.3, 45.2]], [1100, [130.7, 44.6]]]})
     worst = 0.0
@@ -149,7 +149,7 @@ def test_a_heavier_rider_sags_more_and_the_sag_springs_back_at_the_mode_frequenc
 
 
 def test_forcetree_branches_follow_the_hand(tmp_path):
-    from vfxmodal.demo import run_demo
+    from vfxmodal.app.demo import run_demo
 
     res = run_demo(str(tmp_path), "forcetree")
     assert not res.render.failed and len(res.render.written) == 240
@@ -171,7 +171,7 @@ def test_forcetree_branches_follow_the_hand(tmp_path):
 
 
 def test_robot_demo_rides_and_weighs_on_the_bar(tmp_path):
-    from vfxmodal.demo import run_demo
+    from vfxmodal.app.demo import run_demo
 
     res = run_demo(str(tmp_path), "robot")
     assert not res.render.failed and len(res.render.written) == 240

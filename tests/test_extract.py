@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from vfxmodal import Plate, extract_modes
-from vfxmodal.shapes import mac
-from vfxmodal.synthetic import _bar_alpha, bar_scene, write_sequence
+from vfxmodal.math.shapes import mac
+from vfxmodal.math.synthetic import _bar_alpha, bar_scene, write_sequence
 
 
 def match(scene, modes):
@@ -150,7 +150,7 @@ def test_a_still_plate_has_no_modes(tmp_path):
     import cv2
 
     from vfxmodal.errors import SelectionError
-    from vfxmodal.synthetic import band_limited_texture
+    from vfxmodal.math.synthetic import band_limited_texture
 
     rng = np.random.default_rng(0)
     tex = 0.5 + 0.15 * band_limited_texture((108, 192), rng)

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 import scipy.ndimage as ndi
 
-from vfxmodal.flow import ContrastFilter, DisFlow, PhaseFlow, gaussian_blur, upsample
-from vfxmodal.synthetic import band_limited_texture, bar_scene
+from vfxmodal.math.flow import ContrastFilter, DisFlow, PhaseFlow, gaussian_blur, upsample
+from vfxmodal.math.synthetic import band_limited_texture, bar_scene
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)
 

@@ -7,9 +7,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from vfxmodal import fingerprint, graph
 from vfxmodal.errors import ParameterError
-from vfxmodal.graph import REQUIRED, GraphError, NodeError, available_ops, load_op
+from vfxmodal.graph import engine as graph
+from vfxmodal.graph import fingerprint
+from vfxmodal.graph.engine import REQUIRED, GraphError, NodeError, available_ops, load_op
 from vfxmodal.testing import NodeHarness
 
 #: required parameters of the built-ins, as a shot file would give them (files from `staged`)
@@ -126,7 +127,7 @@ def test_the_code_of_a_node_is_in_its_hash(staged, tmp_path, monkeypatch):
 
 
 def test_code_fingerprints_cover_the_library_and_not_the_app():
-    from vfxmodal.fingerprint import _closure
+    from vfxmodal.graph.fingerprint import _closure
 
     files = {p.rsplit("/", 1)[-1] for p in _closure("vfxmodal.nodes.mode_bank")}
     assert {"flow.py", "spectra.py", "pyramid.py", "extract.py", "peaks.py", "plate.py"} <= files
@@ -168,3 +169,29 @@ def test_required_parameters_are_declared(staged):
         required = {k for k, p in node.params.items() if p.default is REQUIRED}
         assert required == set(REQUIRED_PARAMS.get(op, {})), op
     assert np.isfinite(1.0)
+
+
+def test_in_a_shot_an_edit_moves_the_hashes_downstream_of_it_only(staged):
+    from vfxmodal.graph.shot import load_shot
+
+    (staged / "s.yaml").write_text(
+        "vfxmodal: 1\nshot: s\nframes: 1001-1010\nfps: 24\nnodes:\n"
+        "  plate: {op: read, params: {path: plate.####.png, fps: 60}}\n"
+        "  modes: {op: modes, params: {path: modes.exr}}\n"
+        "  poke: {op: force_track, params: {kind: impulse, point: [10, 10], strength: 5, at: 1002}}\n"
+        "  sim: {op: simulate, inputs: {modes: modes, forces: [poke]}}\n"
+        "  warp: {op: warp, inputs: {image: plate, modes: modes, state: sim}}\n"
+        "  out: {op: write, inputs: {image: warp}, params: {path: out/t.####.exr}}\n"
+    )
+
+    def hashes(*sets):
+        g = load_shot(staged / "s.yaml", sets=list(sets), cache_dir=staged / "c")
+        return {n: g.hash(n, 1003) for n in g.nodes}
+
+    base = hashes()
+    moved = {n for n, h in hashes("poke.strength=6").items() if h != base[n]}
+    assert moved == {"poke", "sim", "warp", "out"}
+    moved = {n for n, h in hashes("out.pixel=float").items() if h != base[n]}
+    assert moved == {"out"}
+    moved = {n for n, h in hashes("warp.gain=2").items() if h != base[n]}
+    assert moved == {"warp", "out"}

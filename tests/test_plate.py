@@ -6,7 +6,7 @@ import pytest
 
 from vfxmodal import Plate
 from vfxmodal.errors import ParameterError, PlateError
-from vfxmodal.synthetic import bar_scene, write_sequence, write_video
+from vfxmodal.math.synthetic import bar_scene, write_sequence, write_video
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@ import pyrtools as pt
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.pyramid import SteerablePyramid
+from vfxmodal.math.pyramid import SteerablePyramid
 
 
 @pytest.mark.parametrize("shape", [(96, 128), (64, 200)])

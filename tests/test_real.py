@@ -111,8 +111,8 @@ def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir
     """scenes/fork_pluck.yaml end to end on the real clip: the left tine is pulled left, the right moves right."""
     import OpenEXR
 
-    from vfxmodal.farm import render
-    from vfxmodal.shot import load_shot
+    from vfxmodal.graph.render_loop import render
+    from vfxmodal.graph.shot import load_shot
 
     scene = Path(__file__).resolve().parents[1] / "scenes" / "fork_pluck.yaml"
     graph = load_shot(scene, variables={"FOOTAGE": str(real_dir), "OUT": str(tmp_path)}, cache_dir=tmp_path / "c")

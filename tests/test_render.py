@@ -12,7 +12,7 @@ import pytest
 import scipy.optimize
 
 from vfxmodal.io.modefile import Mode, ModeSet, write_modes
-from vfxmodal.synthetic import bar_scene, write_sequence
+from vfxmodal.math.synthetic import bar_scene, write_sequence
 
 TIP = (136, 45)  # near the bar's free end, plate pixels
 
@@ -72,9 +72,7 @@ def project(tmp_path_factory):
 
 
 def vfx(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "vfxmodal.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd
-    )
+    return subprocess.run([sys.executable, "-m", "vfxmodal", *map(str, args)], capture_output=True, text=True, cwd=cwd)
 
 
 def channels(path):
@@ -138,7 +136,7 @@ def test_interrupted_render_resumes_with_skip_existing_and_no_truncated_frame(pr
     cmd = [
         sys.executable,
         "-m",
-        "vfxmodal.cli",
+        "vfxmodal",
         "render",
         str(project / "ring.yaml"),
         "--cache",

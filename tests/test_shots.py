@@ -5,9 +5,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import stage_files
+from staging import stage_files
 
-from vfxmodal.shot import ShotError, load_shot
+from vfxmodal.graph.shot import ShotError, load_shot
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
@@ -75,7 +75,7 @@ def test_bad_shot_files_give_their_message_and_exit_2(staged, old, new, message)
     assert old in GOOD
     shot = staged / "t.yaml"
     shot.write_text(GOOD.replace(old, new, 1))
-    res = subprocess.run([sys.executable, "-m", "vfxmodal.cli", "validate", str(shot)], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-m", "vfxmodal", "validate", str(shot)], capture_output=True, text=True)
     assert res.returncode == 2
     assert message in res.stderr, res.stderr
     assert "Traceback" not in res.stderr

@@ -1,6 +1,6 @@
 import numpy as np
 
-from vfxmodal.simulate import simulate, step_matrices
+from vfxmodal.math.simulate import simulate, step_matrices
 
 
 def test_exact_step_is_stable_and_decays_as_theory_where_euler_diverges():

@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.modal_fit import fit_mode
-from vfxmodal.peaks import parse_frequency_list
-from vfxmodal.shapes import mac, normalize_shape, phase_collinearity, rotate_to_real
-from vfxmodal.simulate import simulate
-from vfxmodal.spectra import SpectralAccumulator, detection_spectrum, dft_at, frequency_axis, power_spectrum
+from vfxmodal.math.modal_fit import fit_mode
+from vfxmodal.math.peaks import parse_frequency_list
+from vfxmodal.math.shapes import mac, normalize_shape, phase_collinearity, rotate_to_real
+from vfxmodal.math.simulate import simulate
+from vfxmodal.math.spectra import SpectralAccumulator, detection_spectrum, dft_at, frequency_axis, power_spectrum
 
 
 def test_sinusoid_amplitude_reads_in_pixels():

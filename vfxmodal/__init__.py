@@ -11,11 +11,11 @@ The public API::
 
 __version__ = "0.1.0"
 
-from .errors import VfxmodalError  # noqa: E402
-from .extract import Analysis, ModeBank, compute_mode_bank, extract_modes, extract_shapes, select_peaks  # noqa: E402
-from .io.mask import read_mask  # noqa: E402
-from .io.modefile import Mode, ModeSet, read_modes, write_modes  # noqa: E402
-from .io.plate import Plate, Roi  # noqa: E402
+from vfxmodal.errors import VfxmodalError  # noqa: E402
+from vfxmodal.io.mask import read_mask  # noqa: E402
+from vfxmodal.io.modefile import Mode, ModeSet, read_modes, write_modes  # noqa: E402
+from vfxmodal.io.plate import Plate, Roi  # noqa: E402
+from vfxmodal.math.extract import Analysis, ModeBank, compute_mode_bank, extract_modes, extract_shapes, select_peaks  # noqa: E402
 
 __all__ = [
     "Analysis",

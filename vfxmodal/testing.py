@@ -23,9 +23,9 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from .errors import ParameterError
-from .graph import Graph, Input, NodeInstance, NodeType, Param, Shot, load_op, validate
-from .params import ENABLED
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph.engine import Graph, Input, NodeInstance, NodeType, Param, Shot, load_op, validate
+from vfxmodal.graph.params import ENABLED
 
 
 class _Given(NodeType):
@@ -55,7 +55,7 @@ class _Given(NodeType):
 
 def _content_hash(value: Any) -> str:
     """A hash of a value's data (so equal inputs hash equal across harnesses); unique if it is not data."""
-    from .cache import NotStorable, encode
+    from vfxmodal.graph.cache import NotStorable, encode
 
     arrays: list = []
     try:
@@ -107,7 +107,7 @@ class NodeHarness:
         enabled: bool = True,
         name: str = "node",
     ) -> None:
-        from .shot import coerce_params
+        from vfxmodal.graph.shot import coerce_params
 
         self.type = load_op(op)
         folder = Path(folder or os.getcwd()).resolve()
@@ -146,7 +146,7 @@ class NodeHarness:
 
     def evaluate(self, frame: int | None = None) -> Any:
         """The node's output at ``frame`` (default: the shot's first); raises ParameterError when
-        validation finds problems, :class:`vfxmodal.graph.NodeError` when the compute fails."""
+        validation finds problems, :class:`vfxmodal.graph.engine.NodeError` when the compute fails."""
         problems = self.problems()
         if problems:
             raise ParameterError("; ".join(problems))

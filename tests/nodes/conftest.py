@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from vfxmodal.kinds import Clip, FlowSpec
+from vfxmodal.graph.kinds import Clip, FlowSpec
 from vfxmodal.testing import NodeHarness
 
 

@@ -3,8 +3,8 @@
 import cv2
 import numpy as np
 
+from vfxmodal.graph.kinds import Image, Trajectory
 from vfxmodal.io.modefile import Mode, ModeSet
-from vfxmodal.kinds import Image, Trajectory
 from vfxmodal.testing import NodeHarness
 
 

@@ -3,7 +3,7 @@
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.kinds import Clip, FlowSpec
+from vfxmodal.graph.kinds import Clip, FlowSpec
 from vfxmodal.testing import NodeHarness
 
 

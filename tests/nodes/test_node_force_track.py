@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.kinds import ForceSource
+from vfxmodal.graph.kinds import ForceSource
 from vfxmodal.testing import NodeHarness
 
 

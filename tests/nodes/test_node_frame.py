@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 
-from vfxmodal.kinds import Clip
+from vfxmodal.graph.kinds import Clip
 from vfxmodal.testing import NodeHarness
 
 

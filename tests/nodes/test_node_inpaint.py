@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from vfxmodal.kinds import Clip, Image
+from vfxmodal.graph.kinds import Clip, Image
 from vfxmodal.testing import NodeHarness
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.kinds import Image
+from vfxmodal.graph.kinds import Image
 from vfxmodal.testing import NodeHarness
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from vfxmodal.kinds import ModeBank
+from vfxmodal.graph.kinds import ModeBank
 from vfxmodal.testing import NodeHarness
 
 

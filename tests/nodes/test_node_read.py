@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.kinds import Clip
+from vfxmodal.graph.kinds import Clip
 from vfxmodal.testing import NodeHarness
 
 

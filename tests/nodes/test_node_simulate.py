@@ -5,8 +5,8 @@ import pytest
 import scipy.optimize
 
 from vfxmodal.errors import ParameterError
+from vfxmodal.graph.kinds import ForceSource, Trajectory
 from vfxmodal.io.modefile import Mode, ModeSet
-from vfxmodal.kinds import ForceSource, Trajectory
 from vfxmodal.testing import NodeHarness
 
 

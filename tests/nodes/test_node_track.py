@@ -3,8 +3,8 @@
 import cv2
 import numpy as np
 
-from vfxmodal.kinds import Clip, Track
-from vfxmodal.synthetic import band_limited_texture
+from vfxmodal.graph.kinds import Clip, Track
+from vfxmodal.math.synthetic import band_limited_texture
 from vfxmodal.testing import NodeHarness
 
 

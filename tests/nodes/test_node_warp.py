@@ -2,8 +2,8 @@
 
 import numpy as np
 
+from vfxmodal.graph.kinds import Clip, Trajectory
 from vfxmodal.io.modefile import Mode, ModeSet
-from vfxmodal.kinds import Clip, Trajectory
 from vfxmodal.testing import NodeHarness
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import OpenEXR
 
-from vfxmodal.kinds import Image, WriteJob
+from vfxmodal.graph.kinds import Image, WriteJob
 from vfxmodal.testing import NodeHarness
 
 

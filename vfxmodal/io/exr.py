@@ -8,7 +8,7 @@ import tempfile
 import cv2
 import numpy as np
 
-from ..errors import ParameterError
+from vfxmodal.errors import ParameterError
 
 COMPRESSIONS = ("zip", "zips", "piz", "rle", "zstd", "none")
 

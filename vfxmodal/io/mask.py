@@ -7,8 +7,8 @@ import os
 import cv2
 import numpy as np
 
-from ..errors import MaskError
-from .plate import Plate
+from vfxmodal.errors import MaskError
+from vfxmodal.io.plate import Plate
 
 
 def read_mask(path: str | os.PathLike, plate: Plate) -> np.ndarray:

@@ -32,8 +32,8 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..errors import ModeFileError
-from ..kinds import Mode, ModeSet
+from vfxmodal.errors import ModeFileError
+from vfxmodal.graph.kinds import Mode, ModeSet
 
 CHANNELS = ("x.real", "x.imag", "y.real", "y.imag")
 #: the mode-file format written (1: no format attribute, no quality figures; 2: quality figures)

@@ -21,9 +21,9 @@ import cv2
 import fileseq
 import numpy as np
 
-from ..colour import linear_to_srgb
-from ..errors import ParameterError, PlateError
-from .sequence import as_pattern, files_on_disk, is_pattern
+from vfxmodal.errors import ParameterError, PlateError
+from vfxmodal.io.sequence import as_pattern, files_on_disk, is_pattern
+from vfxmodal.math.colour import linear_to_srgb
 
 log = logging.getLogger("vfxmodal")
 

@@ -11,7 +11,7 @@ import os
 
 import fileseq
 
-from ..errors import ParameterError
+from vfxmodal.errors import ParameterError
 
 
 def _sequence(path: str) -> fileseq.FileSequence | None:

@@ -1,6 +1,6 @@
 """Fingerprints of what a node reads besides its parameters: the files it names and its own code.
 
-A node's hash (:meth:`vfxmodal.graph.Graph.hash`) includes both, so editing a plate, re-rendering
+A node's hash (:meth:`vfxmodal.graph.engine.Graph.hash`) includes both, so editing a plate, re-rendering
 a sequence or fixing a bug in the flow all invalidate exactly the cached values they affect.
 """
 
@@ -15,8 +15,8 @@ import sys
 from functools import cache
 from pathlib import Path
 
-from . import __version__
-from .io.sequence import files_on_disk
+from vfxmodal import __version__
+from vfxmodal.io.sequence import files_on_disk
 
 
 def file_fingerprint(path: str | None) -> str | None:

@@ -31,13 +31,15 @@ from typing import Any
 import fileseq
 import yaml
 
-from .cache import default_cache_dir
-from .errors import ParameterError, VfxmodalError
-from .graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op, validate
+from vfxmodal.errors import ParameterError, VfxmodalError
+from vfxmodal.graph.cache import default_cache_dir
+from vfxmodal.graph.engine import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op, validate
 
 SCHEMA = 1
 #: most values a shot file may expand to (YAML aliases can make a small file huge)
 MAX_VALUES = 100_000
+#: most frames in a shot (over an hour at 24 fps)
+MAX_FRAMES = 100_000
 #: largest shot file read, bytes
 MAX_BYTES = 4 * 2**20
 _VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
@@ -54,12 +56,15 @@ class ShotError(VfxmodalError):
 def parse_frames(text: Any) -> list[int]:
     """Frames from ``1001-1100``, ``1001-1100x2`` or ``1001,1005,1010-1020`` (fileseq syntax)."""
     try:
-        frames = list(fileseq.FrameSet(str(text).replace(" ", "")))
-    except Exception:
-        frames = []
-    if not frames:
+        fs = fileseq.FrameSet(str(text).replace(" ", ""))
+        count = len(fs)
+    except Exception:  # fileseq's parse and size errors
+        fs, count = None, 0
+    if not count or isinstance(text, bool):
         raise ParameterError(f"expected a frame range like 1001-1100, got {text!r}")
-    return frames
+    if count > MAX_FRAMES:
+        raise ParameterError(f"{count} frames; a shot has at most {MAX_FRAMES} (split it into shots)")
+    return list(fs)
 
 
 class _Loader:
@@ -180,7 +185,7 @@ def load_shot(
     except ParameterError as exc:
         problems.append(f"frames: {exc} {at('frames')}")
     fps = doc.get("fps")
-    if isinstance(fps, bool) or not isinstance(fps, int | float) or not fps > 0:
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not 0 < fps < 1e6:
         problems.append(f"fps: expected a positive frame rate, got {fps!r} {at('fps')}")
         fps = 24.0
     specs = doc.get("nodes")

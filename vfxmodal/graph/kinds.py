@@ -6,7 +6,7 @@ every node's output against its declared kind, and the shot loader checks every 
 A plugin that needs a kind of its own registers it with :func:`register`.
 
 The value types are plain dataclasses of arrays and numbers, so that the disk cache can store
-them as data (:mod:`vfxmodal.cache`), never as pickles.
+them as data (:mod:`vfxmodal.graph.cache`), never as pickles.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from .io.plate import Plate
+    from vfxmodal.io.plate import Plate
 
 
 @dataclass
@@ -36,7 +36,7 @@ class Clip:
 
     def plate(self, frames: str | None = None) -> Plate:
         """The plate, opened (a fresh reader limited to ``frames`` when given)."""
-        from .io.plate import Plate
+        from vfxmodal.io.plate import Plate
 
         if frames is not None:
             return Plate(self.path, fps=self.fps, frames=frames)
@@ -46,7 +46,7 @@ class Clip:
 
     def rgba(self, plate_frame: int) -> np.ndarray:
         """One plate frame as scene-linear premultiplied RGBA float32 (H, W, 4), alpha 1."""
-        from .colour import srgb_to_linear
+        from vfxmodal.math.colour import srgb_to_linear
 
         rgb = self.plate().read_rgb(plate_frame)
         if self.colorspace == "srgb":
@@ -78,7 +78,7 @@ class ModeBank:
     frequencies, power : ndarray, shape (T // 2 + 1,)
         Frequency axis (Hz) and mask-weighted power spectrum (px²).
     snr : ndarray, shape (T // 2 + 1,)
-        Detection spectrum (:func:`vfxmodal.spectra.detection_spectrum`), a linear ratio.
+        Detection spectrum (:func:`vfxmodal.math.spectra.detection_spectrum`), a linear ratio.
     floor : ndarray of float32, shape (B, h·w)
         Per-pixel noise floor (multitaper block medians) on ``grid``.
     weights : ndarray of float32, shape (h·w,)
@@ -135,7 +135,7 @@ class ModeBank:
         """
         import cv2
 
-        from .spectra import floor_at, window
+        from vfxmodal.math.spectra import floor_at, window
 
         row = floor_at(self.floor, self.frames, int(round(frequency / self.resolution)))
         if grid is not None and tuple(grid) != tuple(self.grid):
@@ -327,7 +327,7 @@ class WriteJob:
     compression: str
 
     def run(self) -> str:
-        from .io.exr import write_exr
+        from vfxmodal.io.exr import write_exr
 
         write_exr(self.path, self.channels, self.header, self.compression)
         return self.path

@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 import scipy.fft
 
-from .errors import ParameterError
-from .pyramid import WORKERS, SteerablePyramid, max_levels
+from vfxmodal.errors import ParameterError
+from vfxmodal.math.pyramid import WORKERS, SteerablePyramid, max_levels
 
 TWO_PI = np.float32(2 * np.pi)
 

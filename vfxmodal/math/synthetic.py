@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 import scipy.ndimage as ndi
 
-from .simulate import simulate
+from vfxmodal.math.simulate import simulate
 
 # Euler–Bernoulli cantilever eigenvalues βL for the first modes
 _BETA = (1.8751040687, 4.6940911330, 7.8547574382, 10.9955407349)

@@ -16,8 +16,8 @@ import sys
 
 import numpy as np
 
-from . import __version__
-from .errors import ParameterError, VfxmodalError
+from vfxmodal import __version__
+from vfxmodal.errors import ParameterError, VfxmodalError
 
 log = logging.getLogger("vfxmodal")
 
@@ -61,7 +61,8 @@ def _add_plate_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .extract import DEFAULT_SIGMA
+    from vfxmodal.math.extract import DEFAULT_COUNT, DEFAULT_SIGMA
+    from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB
 
     parser = argparse.ArgumentParser(
         prog="vfxmodal",
@@ -81,7 +82,12 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--fmin", type=_nonneg("--fmin"), help="lowest frequency to search, Hz")
     m.add_argument("--fmax", type=_positive("--fmax"), help="highest frequency to search, Hz (default Nyquist)")
     pick = m.add_mutually_exclusive_group()
-    pick.add_argument("--count", type=_positive("--count", int), default=5, help="modes to pick automatically (5)")
+    pick.add_argument(
+        "--count",
+        type=_positive("--count", int),
+        default=DEFAULT_COUNT,
+        help=f"modes to pick automatically ({DEFAULT_COUNT})",
+    )
     pick.add_argument("--freqs", help="explicit frequencies and ranges, e.g. 64,128 or 60-70,120 (Hz)")
     m.add_argument(
         "--method",
@@ -98,8 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument(
         "--prominence",
         type=_nonneg("--prominence"),
-        default=3.0,
-        help="minimum prominence of an automatic peak in the detection spectrum, dB (default 3)",
+        default=DEFAULT_PROMINENCE_DB,
+        help=f"least prominence of an automatic peak in the detection spectrum, dB ({DEFAULT_PROMINENCE_DB:g})",
     )
     m.add_argument("--separation", type=_positive("--separation"), help="minimum peak separation, Hz (default 3 bins)")
     m.add_argument("-o", "--output", default="modes.exr", help="mode file to write (default modes.exr)")
@@ -167,11 +173,11 @@ def _setup_logging(quiet: bool) -> None:
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from .extract import extract_modes
-    from .io.mask import read_mask
-    from .io.modefile import write_modes
-    from .io.plate import Plate
-    from .peaks import parse_frequency_list
+    from vfxmodal.io.mask import read_mask
+    from vfxmodal.io.modefile import write_modes
+    from vfxmodal.io.plate import Plate
+    from vfxmodal.math.extract import extract_modes
+    from vfxmodal.math.peaks import parse_frequency_list
 
     if args.freqs and (args.fmin is not None or args.fmax is not None):
         raise ParameterError("--freqs picks its own frequencies; do not combine it with --fmin/--fmax")
@@ -195,7 +201,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     write_modes(args.output, analysis.modeset)
     log.info("wrote %s (%d modes, %dx%d)", args.output, len(analysis.modeset.modes), *analysis.modeset.shape[::-1])
     if args.report:
-        from .report import write_report
+        from vfxmodal.app.report import write_report
 
         for p in write_report(analysis, args.report):
             log.info("wrote %s", p)
@@ -205,8 +211,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
-    from .shapes import mac
+    from vfxmodal.app.demo import run_demo
+    from vfxmodal.math.shapes import mac
 
     res = run_demo(args.dir, args.scene)
     if res.render.failed:
@@ -232,7 +238,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cache_dir(args: argparse.Namespace):
-    from .cache import default_cache_dir
+    from vfxmodal.graph.cache import default_cache_dir
 
     folder = args.cache or default_cache_dir()
     if os.path.exists(folder) and not os.path.isdir(folder):
@@ -241,14 +247,14 @@ def _cache_dir(args: argparse.Namespace):
 
 
 def _load(args: argparse.Namespace, variables: dict | None = None):
-    from .shot import load_shot
+    from vfxmodal.graph.shot import load_shot
 
     return load_shot(args.shot, variables=variables, sets=args.set, cache_dir=_cache_dir(args))
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from .farm import render
-    from .shot import parse_frames
+    from vfxmodal.graph.render_loop import render
+    from vfxmodal.graph.shot import parse_frames
 
     graph = _load(args)
     frames = None
@@ -262,7 +268,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         import traceback
 
         for exc in result.errors.values():
-            traceback.print_exception(exc)
+            traceback.print_exception(exc.__cause__ or exc)  # a node's own exception, where it happened
     if result.failed:
         print(
             f"vfxmodal: {len(result.failed)} frame(s) failed: {result.failed_range}; re-run with "
@@ -302,7 +308,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_nodes(args: argparse.Namespace) -> int:
-    from .graph import ENABLED, REQUIRED, available_ops, load_op
+    from vfxmodal.graph.engine import ENABLED, REQUIRED, available_ops, load_op
 
     for op in sorted(available_ops()):
         t = load_op(op)
@@ -317,13 +323,14 @@ def cmd_nodes(args: argparse.Namespace) -> int:
             units = f" [{p.units}]" if p.units else ""
             key = ", keyframeable" if p.keyframe else ""
             choices = f" ({'|'.join(p.choices)})" if p.choices else ""
-            print(f"    param  {name}: {p.type}{choices}{units}, {default}{key} - {p.doc}")
+            limits = f", {p.describe()}" if p.describe() else ""
+            print(f"    param  {name}: {p.type}{choices}{units}, {default}{limits}{key} - {p.doc}")
         print()
     return 0
 
 
 def cmd_cache(args: argparse.Namespace) -> int:
-    from .cache import DiskCache, parse_size
+    from vfxmodal.graph.cache import DiskCache, parse_size
 
     disk = DiskCache(_cache_dir(args))
     if args.action == "info":
@@ -380,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             import traceback
 
-            traceback.print_exception(exc)
+            traceback.print_exception(exc.__cause__ or exc)
         internal = getattr(exc, "internal", False)
         for line in str(exc).splitlines():
             print(f"vfxmodal: {'internal ' if internal else ''}error: {line}", file=sys.stderr)

@@ -21,8 +21,8 @@ import os
 import cv2
 import numpy as np
 
-from .errors import ParameterError, VfxmodalError
-from .kinds import Track
+from vfxmodal.errors import ParameterError, VfxmodalError
+from vfxmodal.graph.kinds import Track
 
 ORIGINS = ("top-left", "bottom-left")
 UNITS = ("pixels", "normalised")

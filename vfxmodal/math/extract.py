@@ -16,13 +16,14 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from . import __version__
-from .errors import ParameterError, PlateError, SelectionError
-from .flow import ContrastFilter, make_flow, upsample
-from .io.plate import Plate
-from .kinds import Mode, ModeBank, ModeSet
-from .modal_fit import fit_mode, modal_coordinates
-from .peaks import (
+from vfxmodal import __version__
+from vfxmodal.errors import ParameterError, PlateError, SelectionError
+from vfxmodal.graph.kinds import Mode, ModeBank, ModeSet
+from vfxmodal.io.plate import Plate
+from vfxmodal.math.flow import ContrastFilter, make_flow, upsample
+from vfxmodal.math.modal_fit import fit_mode, modal_coordinates
+from vfxmodal.math.peaks import (
+    DEFAULT_PROMINENCE_DB,
     MIN_SNR_DB,
     Peak,
     ShapeTest,
@@ -33,15 +34,15 @@ from .peaks import (
     shape_test,
     wiener_gain,
 )
-from .progress import Progress
-from .shapes import normalize_shape, rotate_to_real
-from .spectra import (
+from vfxmodal.math.shapes import normalize_shape, rotate_to_real
+from vfxmodal.math.spectra import (
     SpectralAccumulator,
     detection_spectrum,
     dft_at,
     frequency_axis,
     power_spectrum,
 )
+from vfxmodal.progress import Progress
 
 log = logging.getLogger("vfxmodal")
 
@@ -51,6 +52,8 @@ RECT_HALF_POWER_BINS = 0.886
 
 #: default σ of the contrast-weighted filter, as a fraction of the larger frame dimension
 DEFAULT_SIGMA = 0.03
+#: modes picked automatically, unless told otherwise
+DEFAULT_COUNT = 5
 #: default cap on the in-memory displacement volume, bytes
 DEFAULT_MEMORY_LIMIT = 1.5 * 2**30
 MIN_FRAMES = 16
@@ -193,7 +196,7 @@ def check_selection(
     fps: float,
     fmin: float | None = None,
     fmax: float | None = None,
-    count: int = 5,
+    count: int = DEFAULT_COUNT,
     freqs: list[float | tuple[float, float]] | None = None,
 ) -> None:
     """Reject selection settings that cannot work at this frame rate, before any work starts."""
@@ -220,12 +223,12 @@ def select_peaks(
     bank: ModeBank,
     fmin: float | None = None,
     fmax: float | None = None,
-    count: int = 5,
+    count: int = DEFAULT_COUNT,
     freqs: list[float | tuple[float, float]] | None = None,
-    min_prominence_db: float = 3.0,
+    min_prominence_db: float = DEFAULT_PROMINENCE_DB,
     min_separation: float | None = None,
 ) -> list[Peak]:
-    """Pick the modes and fit their frequency and damping (see :mod:`vfxmodal.peaks`, :mod:`vfxmodal.modal_fit`).
+    """Pick the modes and fit their frequency and damping (see :mod:`.peaks`, :mod:`.modal_fit`).
 
     Automatic picking in [fmin, fmax] keeps the ``count`` strongest candidates whose shapes are those
     of modes and that are not a stronger mode seen again; explicit frequencies and ranges are taken as
@@ -437,9 +440,9 @@ def extract_modes(
     sigma: float = DEFAULT_SIGMA,
     fmin: float | None = None,
     fmax: float | None = None,
-    count: int = 5,
+    count: int = DEFAULT_COUNT,
     freqs: list[float | tuple[float, float]] | None = None,
-    min_prominence_db: float = 3.0,
+    min_prominence_db: float = DEFAULT_PROMINENCE_DB,
     min_separation: float | None = None,
     levels: int | None = None,
     scales: list[int] | None = None,

@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 
 import fileseq
 
-from .errors import ParameterError, VfxmodalError
-from .graph import Graph
+from vfxmodal.errors import ParameterError, VfxmodalError
+from vfxmodal.graph.engine import Graph
 
 log = logging.getLogger("vfxmodal")
 

@@ -12,8 +12,9 @@ import cv2
 import numba
 import numpy as np
 
-from .errors import ParameterError
-from .kinds import ModeSet
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph.kinds import ModeSet
+from vfxmodal.io.plate import Roi
 
 
 class ModalBasis:
@@ -98,7 +99,8 @@ def _to_plate(shapes: np.ndarray, modeset: ModeSet, size: tuple[int, int]) -> np
     """Place shapes analysed on a ROI / downscaled grid into the full plate (zero outside the ROI)."""
     k, h, w, _ = shapes.shape
     if modeset.roi:
-        x, y, rw, rh = (int(v) for v in str(modeset.roi).split(","))
+        r = Roi.parse(str(modeset.roi))
+        x, y, rw, rh = r.x, r.y, r.w, r.h
     else:
         x, y, rw, rh = 0, 0, round(w * modeset.downscale), round(h * modeset.downscale)
     if x + rw > size[1] or y + rh > size[0]:

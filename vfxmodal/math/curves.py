@@ -12,11 +12,12 @@ starts at that key (default linear); ``slope`` (value per frame) is the tangent 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
+from vfxmodal.errors import ParameterError
 
 INTERPOLATIONS = ("constant", "linear", "smooth", "bezier")
 EXTRAPOLATIONS = ("hold", "linear", "cycle")
@@ -136,10 +137,13 @@ class Curve:
 
 
 def _number(v):
-    if isinstance(v, bool) or not isinstance(v, int | float | list | tuple):
-        raise ParameterError(f"expected a number or a list of numbers, got {v!r}")
+    def ok(x) -> bool:
+        return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and abs(x) < 1e12
+
     if isinstance(v, list | tuple):
-        if not v or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
-            raise ParameterError(f"expected a list of numbers, got {v!r}")
+        if not v or not all(ok(x) for x in v):
+            raise ParameterError(f"expected a list of finite numbers, got {v!r}")
         return [float(x) for x in v]
+    if not ok(v):
+        raise ParameterError(f"expected a finite number or a list of numbers, got {v!r}")
     return float(v)

@@ -11,7 +11,7 @@ import os
 import cv2
 import numpy as np
 
-from .extract import Analysis
+from vfxmodal.math.extract import Analysis
 
 
 def shape_to_rgb(component: np.ndarray, gain: float | None = None) -> np.ndarray:
@@ -68,7 +68,7 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .peaks import MIN_SNR_DB
+    from vfxmodal.math.peaks import MIN_SNR_DB
 
     bank = analysis.bank
     f = bank.frequencies[1:]

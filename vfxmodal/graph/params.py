@@ -3,20 +3,21 @@
 A :class:`Param` checks a shot-file value as it is read (type, range, non-zero, a validator); what
 depends on other parameters or on the inputs (a damping list as long as the mode count, a
 frequency below Nyquist) is checked by the node type's ``check`` during validation
-(:func:`vfxmodal.graph.validate`). Both run before any heavy computation, in ``vfxmodal validate``
+(:func:`vfxmodal.graph.engine.validate`). Both run before any heavy computation, in ``vfxmodal validate``
 as in ``render``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .curves import Curve
-from .errors import ParameterError
+from vfxmodal.errors import ParameterError
+from vfxmodal.math.curves import Curve
 
 REQUIRED = object()
 PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "points", "floats", "frames")
@@ -71,7 +72,7 @@ class Param:
     def _convert(self, value: Any) -> Any:
         t = self.type
         if t in ("float", "int"):
-            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+            if not _is_num(value):
                 raise ParameterError(f"expected {'an integer' if t == 'int' else 'a number'}, got {value!r}")
             if t == "int" and float(value) != int(value):
                 raise ParameterError(f"expected an integer, got {value!r}")
@@ -109,7 +110,7 @@ class Param:
             raise ParameterError(f"expected a number or a list of numbers, got {value!r}")
         if t == "frames":
             vals = value if isinstance(value, list) else [value]
-            if not vals or not all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+            if not vals or not all(isinstance(v, int) and _is_num(v) for v in vals):
                 raise ParameterError(f"expected a frame number or a list of them, got {value!r}")
             return list(vals)
         raise ParameterError(f"unknown parameter type {t!r}")
@@ -142,8 +143,13 @@ class Param:
         return ", ".join(parts)
 
 
+#: the largest magnitude a number may have (frame numbers, pixels, Hz: far beyond any real use)
+LARGEST = 1e12
+
+
 def _is_num(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and bool(np.isfinite(v))
+    """A finite int or float (not a bool), of a magnitude below :data:`LARGEST`."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and abs(v) < LARGEST
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from math import factorial
 import numpy as np
 import scipy.fft
 
-from .errors import ParameterError
+from vfxmodal.errors import ParameterError
 
 WORKERS = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from .pyramid import WORKERS
+from vfxmodal.math.pyramid import WORKERS
 
 #: fraction of the clip tapered by the analysis window (half at each end)
 TAPER = 0.1

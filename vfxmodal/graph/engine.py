@@ -4,15 +4,15 @@ A node type is a class in a file of a node folder (the built-in ``nodes/`` shipp
 ``vfxmodal.nodes``, then each folder on ``VFXMODAL_NODE_PATH``); the file's name is the op and the
 module's ``NODE`` is the class. Files are imported only when their op is used (or listed).
 
-A node declares named :class:`Input`\\ s (by kind, :mod:`vfxmodal.kinds`), typed :class:`Param`\\ s
+A node declares named :class:`Input`\\ s (by kind, :mod:`vfxmodal.graph.kinds`), typed :class:`Param`\\ s
 (default, units, doc, constraints, keyframeable or not) and one output kind. ``check(chk)`` reports
 what is wrong with its parameters before anything is computed (:func:`validate`); ``compute(ctx)``
 is a pure function of its parameters and inputs at the context's frame. The engine evaluates on
 demand (pull), once per hash: the hash is derived from the node type, its version and its code
-(:func:`vfxmodal.fingerprint.code_fingerprint`), its parameters (and the files they name), the
+(:func:`vfxmodal.graph.fingerprint.code_fingerprint`), its parameters (and the files they name), the
 hashes of its inputs and the frame where it reads them. Values are kept in memory (least recently
 used, bounded by bytes) and, for nodes marked ``persist`` (the analysis), on disk as data
-(:mod:`vfxmodal.cache`), so changing a force and rendering again does not redo the flow. Every
+(:mod:`vfxmodal.graph.cache`), so changing a force and rendering again does not redo the flow. Every
 output is checked against its declared kind; any exception inside a node comes out as a
 :class:`NodeError` naming the shot, the node and the frame. Every node has ``enabled``; a disabled
 node passes its first input through.
@@ -31,12 +31,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import kinds
-from .cache import MISSING, DiskCache, MemoryCache
-from .curves import Curve
-from .errors import VfxmodalError
-from .fingerprint import code_fingerprint, file_fingerprint
-from .params import ENABLED, PARAM_TYPES, REQUIRED, Input, Param
+from vfxmodal.errors import VfxmodalError
+from vfxmodal.graph import kinds
+from vfxmodal.graph.cache import MISSING, DiskCache, MemoryCache
+from vfxmodal.graph.fingerprint import code_fingerprint, file_fingerprint
+from vfxmodal.graph.params import ENABLED, PARAM_TYPES, REQUIRED, Input, Param
+from vfxmodal.math.curves import Curve
 
 __all__ = [
     "ENABLED",
@@ -174,7 +174,7 @@ def load_op(op: str) -> NodeType:
         if kind not in kinds.KINDS:
             raise GraphError(
                 f"{path}: op {op!r}: {what} has kind {kind!r}, which is not registered "
-                f"(known: {', '.join(sorted(kinds.KINDS))}; a plugin registers its own with vfxmodal.kinds.register)"
+                f"(known: {', '.join(sorted(kinds.KINDS))}; a plugin registers its own: vfxmodal.graph.kinds.register)"
             )
     for pname, param in node.params.items():
         if param.type not in PARAM_TYPES:
@@ -478,7 +478,7 @@ def validate(graph: Graph) -> list[tuple[str, str | None, str]]:
 
 
 def _check_path(path: str, writes: bool) -> str | None:
-    from .io.sequence import files_on_disk, is_pattern
+    from vfxmodal.io.sequence import files_on_disk, is_pattern
 
     if writes:
         folder = os.path.dirname(os.path.abspath(path))

@@ -4,7 +4,7 @@ disk (data only, versioned, bounded by size).
 On disk an entry is a folder ``<op>-<key>`` holding ``entry.json`` (format and version, the full
 key, the node's op, version, output kind and code fingerprint, and the value's structure) and one
 ``.npy`` file per array. Nothing is unpickled: a value is rebuilt only from JSON and
-``numpy.load(allow_pickle=False)``, and only into the types registered in :mod:`vfxmodal.kinds`, so
+``numpy.load(allow_pickle=False)``, and only into the types registered in :mod:`vfxmodal.graph.kinds`, so
 an entry written by someone else on a shared farm cache can at worst be wrong data (and is then
 rejected by its key), never code. An entry that is damaged, foreign, of another format version or
 whose key does not match is ignored with a warning and recomputed.
@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from . import kinds
-from .errors import ParameterError
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph import kinds
 
 log = logging.getLogger("vfxmodal")
 
@@ -134,7 +134,7 @@ class NotStorable(TypeError):
 
 
 def _types() -> dict[str, type]:
-    from .io.plate import Plate
+    from vfxmodal.io.plate import Plate
 
     out = {t.__name__: t for k in kinds.KINDS.values() for t in k.types}
     out["Mode"] = kinds.Mode
@@ -144,7 +144,7 @@ def _types() -> dict[str, type]:
 
 def encode(value: Any, arrays: list[np.ndarray]) -> Any:
     """A JSON-able tree for ``value``; its arrays are appended to ``arrays`` and referenced by index."""
-    from .io.plate import Plate
+    from vfxmodal.io.plate import Plate
 
     if value is None or isinstance(value, bool | str):
         return value

@@ -16,16 +16,16 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .colour import linear_to_srgb
-from .errors import ParameterError
-from .extract import Analysis, extract_modes
-from .farm import RenderResult, render
-from .io.mask import read_mask
-from .io.modefile import write_modes
-from .io.plate import Plate
-from .report import write_report
-from .shot import load_shot
-from .synthetic import SyntheticScene, demo_scene, forcetree_scene, robot_sprite, write_sequence
+from vfxmodal.app.report import write_report
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph.render_loop import RenderResult, render
+from vfxmodal.graph.shot import load_shot
+from vfxmodal.io.mask import read_mask
+from vfxmodal.io.modefile import write_modes
+from vfxmodal.io.plate import Plate
+from vfxmodal.math.colour import linear_to_srgb
+from vfxmodal.math.extract import Analysis, extract_modes
+from vfxmodal.math.synthetic import SyntheticScene, demo_scene, forcetree_scene, robot_sprite, write_sequence
 
 log = logging.getLogger("vfxmodal")
 SCENES = ("demo", "robot", "forcetree")

@@ -1,13 +1,13 @@
 """Mode selection (paper §4.2–4.3): which spectral peaks are modes of something in the image.
 
 Automatic picking works on the localised signal-to-noise spectrum of
-:func:`vfxmodal.spectra.detection_spectrum` and then looks at each candidate's shape:
+:func:`vfxmodal.math.spectra.detection_spectrum` and then looks at each candidate's shape:
 
 1. **Candidates** are local maxima of that spectrum that rise ``min_prominence_db`` above their
    surroundings and ``MIN_SNR_DB`` above the noise floor of the pixels that move most.
 2. **Shape test.** A real mode moves some part of the image coherently: the pixels that rise
    significantly above their own floor at that frequency (``SIGNIFICANT`` × the floor) reach their
-   extremes together, so their complex coefficients are collinear (:func:`~vfxmodal.shapes.phase_collinearity`
+   extremes together, so their complex coefficients are collinear (:func:`~vfxmodal.math.shapes.phase_collinearity`
    ≥ ``MIN_MPC``). Noise, codec flicker and the beating of a lossy encoder's frame types are not.
 3. **Shadows.** A candidate more than ``DYNAMIC_RANGE_DB`` below the strongest accepted mode, one
    whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or that sits at n× (n = 2–6)
@@ -28,11 +28,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from .errors import ParameterError, SelectionError
-from .shapes import mac, phase_collinearity
+from vfxmodal.errors import ParameterError, SelectionError
+from vfxmodal.math.shapes import mac, phase_collinearity
 
 #: a candidate must rise this far above the noise floor of the pixels that move most (dB)
 MIN_SNR_DB = 8.0
+#: minimum prominence of an automatically picked peak in the detection spectrum, dB
+DEFAULT_PROMINENCE_DB = 3.0
 #: a pixel takes part in a candidate's shape tests when its power is this many times its floor
 SIGNIFICANT = 4.0
 #: fewest significant pixels that make a shape
@@ -59,7 +61,7 @@ class Peak:
     Attributes
     ----------
     frequency : float
-        Natural frequency, Hz (refined by :mod:`vfxmodal.modal_fit` when the shapes are read).
+        Natural frequency, Hz (refined by :mod:`vfxmodal.math.modal_fit` when the shapes are read).
     bin : int
         Index of the FFT bin the peak was found at.
     power : float
@@ -75,7 +77,7 @@ class Peak:
     requested : bool
         Whether the user asked for this frequency or range (no tests applied).
     frequency_error, damping, damping_error, damping_resolved
-        The modal fit's results (see :func:`vfxmodal.modal_fit.fit_mode`).
+        The modal fit's results (see :func:`vfxmodal.math.modal_fit.fit_mode`).
     """
 
     frequency: float
@@ -139,7 +141,7 @@ def candidate_peaks(
     power: np.ndarray,
     fmin: float | None = None,
     fmax: float | None = None,
-    min_prominence_db: float = 3.0,
+    min_prominence_db: float = DEFAULT_PROMINENCE_DB,
     min_separation: float | None = None,
 ) -> list[Peak]:
     """Local maxima of the detection spectrum that pass the prominence and SNR tests, strongest first.
@@ -152,7 +154,7 @@ def candidate_peaks(
         Closest two candidates may be, Hz (default 3 bins; closer maxima within the multitaper's 4-bin
         bandwidth are one peak split by noise, and the shadow test merges them).
     """
-    from .spectra import TAPER_NW
+    from vfxmodal.math.spectra import TAPER_NW
 
     lo, hi = band_bins(freqs, fmin, fmax)
     df = float(freqs[1] - freqs[0])

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg
 
-from .kinds import ForceSource, Trajectory
+from vfxmodal.graph.kinds import ForceSource, Trajectory
 
 
 def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -75,16 +75,29 @@ def simulate(
         State [q, q̇] at the start of each step (q[0] is the initial state).
     """
     k = len(frequencies)
-    masses = np.ones(k) if masses is None else masses
+    step = Stepper(frequencies, dampings, h, np.ones(k) if masses is None else masses)
     y = np.zeros((k, 2)) if state is None else np.array(state, float)
-    mats = [step_matrices(frequencies[i], dampings[i], h, masses[i]) for i in range(k)]
-    a = np.stack([m[0] for m in mats])  # (K, 2, 2)
-    b = np.stack([m[1] for m in mats])  # (K, 2)
     out = np.empty((len(forces), k, 2))
     for n, f in enumerate(forces):
         out[n] = y
-        y = np.einsum("kij,kj->ki", a, y) + b * f[:, None]
+        y = step(y, f)
     return out
+
+
+class Stepper:
+    """One exact step of K independent oscillators (:func:`step_matrices`): the one integrator.
+
+    ``Stepper(frequencies, dampings, h, masses)(y, force)`` advances the state y, shape (K, 2)
+    ([q, q̇] per mode), by h seconds under modal forces held constant over the step, shape (K,).
+    """
+
+    def __init__(self, frequencies: np.ndarray, dampings: np.ndarray, h: float, masses: np.ndarray) -> None:
+        mats = [step_matrices(frequencies[i], dampings[i], h, masses[i]) for i in range(len(frequencies))]
+        self.a = np.stack([m[0] for m in mats])  # (K, 2, 2)
+        self.b = np.stack([m[1] for m in mats])  # (K, 2)
+
+    def __call__(self, y: np.ndarray, force: np.ndarray) -> np.ndarray:
+        return np.einsum("kij,kj->ki", self.a, y) + self.b * np.asarray(force)[:, None]
 
 
 # --- forces and direct manipulation (paper §4.5) ----------------------------------------------
@@ -119,9 +132,7 @@ def run(
     dampings = np.clip(np.asarray(dampings, float), 0.0, 0.999)
     f_undamped = np.asarray(frequencies, float) / np.sqrt(1 - dampings**2)
     omega = 2 * np.pi * f_undamped
-    mats = [step_matrices(f_undamped[i], dampings[i], h, masses[i]) for i in range(k)]
-    a = np.stack([m[0] for m in mats])
-    b = np.stack([m[1] for m in mats])
+    step = Stepper(f_undamped, dampings, h, masses)
     y = np.zeros((k, 2))
     out = np.empty((len(frames), k, 2))
     for n, frame in enumerate(frames):
@@ -141,7 +152,7 @@ def run(
             elif src.kind == "pull" and src.at and src.at[0] <= frame and (src.release is None or frame < src.release):
                 y = _pulled_state(c, s, omega, src.maximize)
         out[n] = y
-        y = np.einsum("kij,kj->ki", a, y) + b * force[:, None]
+        y = step(y, force)
     return Trajectory(list(frames), out, omega)
 
 

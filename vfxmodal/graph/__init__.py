@@ -1,0 +1,48 @@
+"""The graph layer: node declarations and their evaluation (:mod:`.engine`), the kinds of value that
+travel between nodes (:mod:`.kinds`), parameters (:mod:`.params`), shot files (:mod:`.shot`), the
+cache (:mod:`.cache`, :mod:`.fingerprint`) and the render loop (:mod:`.render_loop`).
+
+A node plugin needs only what is re-exported here::
+
+    from vfxmodal.graph import Input, NodeType, Param
+"""
+
+from vfxmodal.graph.engine import (
+    ENABLED,
+    PARAM_TYPES,
+    REQUIRED,
+    Check,
+    Context,
+    Graph,
+    GraphError,
+    Input,
+    NodeError,
+    NodeInstance,
+    NodeType,
+    Param,
+    Shot,
+    available_ops,
+    load_op,
+    node_folders,
+    validate,
+)
+
+__all__ = [
+    "ENABLED",
+    "PARAM_TYPES",
+    "REQUIRED",
+    "Check",
+    "Context",
+    "Graph",
+    "GraphError",
+    "Input",
+    "NodeError",
+    "NodeInstance",
+    "NodeType",
+    "Param",
+    "Shot",
+    "available_ops",
+    "load_op",
+    "node_folders",
+    "validate",
+]
