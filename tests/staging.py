@@ -4,6 +4,34 @@ from __future__ import annotations
 
 from pathlib import Path
 
+#: a valid shot over the files of :func:`stage_files` (t.yaml in the staged folder)
+GOOD = """\
+vfxmodal: 1
+shot: t
+frames: 1001-1010
+fps: 24
+nodes:
+  plate:
+    op: read
+    params: {path: plate.####.png, fps: 60}
+  modes:
+    op: modes
+    params: {path: modes.exr}
+  poke:
+    op: force_track
+    params: {kind: impulse, point: [10, 10], strength: 5, at: 1002}
+  sim:
+    op: simulate
+    inputs: {modes: modes, forces: [poke]}
+  warp:
+    op: warp
+    inputs: {image: plate, modes: modes, state: sim}
+  out:
+    op: write
+    inputs: {image: warp}
+    params: {path: out/t.####.exr}
+"""
+
 
 def stage_files(folder: Path, frames: int = 10, size: tuple[int, int] = (480, 270)) -> Path:
     """Small stand-ins for what the scenes and the shot tests read: a PNG plate (``plate.####.png``,

@@ -15,35 +15,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from staging import GOOD
 
 from vfxmodal.app import cli
-
-GOOD = """\
-vfxmodal: 1
-shot: t
-frames: 1001-1010
-fps: 24
-nodes:
-  plate:
-    op: read
-    params: {path: plate.####.png, fps: 60}
-  modes:
-    op: modes
-    params: {path: modes.exr}
-  poke:
-    op: force_track
-    params: {kind: impulse, point: [10, 10], strength: 5, at: 1002}
-  sim:
-    op: simulate
-    inputs: {modes: modes, forces: [poke]}
-  warp:
-    op: warp
-    inputs: {image: plate, modes: modes, state: sim}
-  out:
-    op: write
-    inputs: {image: warp}
-    params: {path: out/t.####.exr}
-"""
 
 ANALYSIS = """\
   long: {op: read, params: {path: long.####.png, fps: 60}}

@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
+from vfxmodal.graph import REQUIRED, GraphError, NodeError, available_ops, fingerprint, load_op
 from vfxmodal.graph import engine as graph
-from vfxmodal.graph import fingerprint
-from vfxmodal.graph.engine import REQUIRED, GraphError, NodeError, available_ops, load_op
 from vfxmodal.testing import NodeHarness
 
 #: required parameters of the built-ins, as a shot file would give them (files from `staged`)

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.graph.engine import Graph, Input, NodeInstance, NodeType, Param, Shot, load_op, validate
+from vfxmodal.graph import Graph, Input, NodeInstance, NodeType, Param, Shot, load_op, validate
 from vfxmodal.graph.params import ENABLED
 
 

@@ -308,7 +308,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_nodes(args: argparse.Namespace) -> int:
-    from vfxmodal.graph.engine import ENABLED, REQUIRED, available_ops, load_op
+    from vfxmodal.graph import ENABLED, REQUIRED, available_ops, load_op
 
     for op in sorted(available_ops()):
         t = load_op(op)

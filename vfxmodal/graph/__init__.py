@@ -8,24 +8,20 @@ A node plugin needs only what is re-exported here::
 """
 
 from vfxmodal.graph.engine import (
-    ENABLED,
-    PARAM_TYPES,
-    REQUIRED,
     Check,
     Context,
     Graph,
     GraphError,
-    Input,
     NodeError,
     NodeInstance,
     NodeType,
-    Param,
     Shot,
     available_ops,
     load_op,
     node_folders,
     validate,
 )
+from vfxmodal.graph.params import ENABLED, PARAM_TYPES, REQUIRED, Input, Param
 
 __all__ = [
     "ENABLED",

@@ -35,28 +35,8 @@ from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph import kinds
 from vfxmodal.graph.cache import MISSING, DiskCache, MemoryCache
 from vfxmodal.graph.fingerprint import code_fingerprint, file_fingerprint
-from vfxmodal.graph.params import ENABLED, PARAM_TYPES, REQUIRED, Input, Param
+from vfxmodal.graph.params import PARAM_TYPES, Input, Param
 from vfxmodal.math.curves import Curve
-
-__all__ = [
-    "ENABLED",
-    "PARAM_TYPES",
-    "REQUIRED",
-    "Check",
-    "Context",
-    "Graph",
-    "GraphError",
-    "Input",
-    "NodeError",
-    "NodeInstance",
-    "NodeType",
-    "Param",
-    "Shot",
-    "available_ops",
-    "load_op",
-    "node_folders",
-    "validate",
-]
 
 log = logging.getLogger("vfxmodal")
 
@@ -355,6 +335,10 @@ class Graph:
         if name not in self._facts:
             self._facts[name] = {}  # a cycle or a failure reads as "unknown"
             node = self.nodes[name]
+            if not node.enabled:  # passes its first input through
+                ups = node.inputs.get(next(iter(node.type.inputs), ""), [])
+                self._facts[name] = self.facts(ups[0]) if ups else {}
+                return self._facts[name]
             chk = Check(self, node, self._fact_problems)
             try:
                 self._facts[name] = node.type.facts(chk) or {}
@@ -428,8 +412,16 @@ class Graph:
         return order
 
     def shot_level(self) -> list[str]:
-        """Nodes the render reads whose value is the same at every frame (analysis, simulation)."""
-        return [n for n in self.upstream(self.outputs()) if not self.depends_on_frame(n)]
+        """The values a render needs that are the same at every frame (the selected modes, the
+        simulation): shot-level nodes read by per-frame ones. What they read themselves (the flow,
+        the mode bank) is pulled only if they are not cached."""
+        needed = self.upstream(self.outputs())
+        return [
+            n
+            for n in needed
+            if not self.depends_on_frame(n)
+            and any(self.depends_on_frame(m) and n in ups for m in needed for ups in self.nodes[m].inputs.values())
+        ]
 
     def outputs(self) -> list[str]:
         """The nodes a render evaluates at every frame (enabled writers)."""

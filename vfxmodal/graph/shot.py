@@ -32,8 +32,8 @@ import fileseq
 import yaml
 
 from vfxmodal.errors import ParameterError, VfxmodalError
+from vfxmodal.graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op, validate
 from vfxmodal.graph.cache import default_cache_dir
-from vfxmodal.graph.engine import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op, validate
 
 SCHEMA = 1
 #: most values a shot file may expand to (YAML aliases can make a small file huge)
