@@ -69,7 +69,7 @@ def main() -> None:
             h = NodeHarness("frame", inputs={"plate": clip}, frames=(1, 1000))
 
             def node_open(h=h):
-                h.graph.memory = type(h.graph.memory)()  # forget the value, keep the open clip
+                h.graph.frame_memory = type(h.graph.frame_memory)(0)  # forget the frame, keep the open clip
                 h.evaluate(1)  # somewhere else in the clip first
                 s = time.perf_counter()
                 h.graph.evaluate(h.name, 1000)

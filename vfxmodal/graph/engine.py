@@ -40,6 +40,9 @@ from vfxmodal.math.curves import Curve
 
 log = logging.getLogger("vfxmodal")
 
+#: the memory for per-frame values (images of the frames being rendered), bytes
+FRAME_MEMORY_BYTES = 256 * 2**20
+
 
 class GraphError(VfxmodalError):
     """A node could not be found, imported or evaluated; the message names the node and frame."""
@@ -271,7 +274,9 @@ class Graph:
     def __init__(self, shot: Shot, nodes: dict[str, NodeInstance], cache_dir: Path | str) -> None:
         self.shot, self.nodes, self.cache_dir = shot, nodes, Path(cache_dir)
         self.disk = DiskCache(self.cache_dir)
-        self.memory = MemoryCache()
+        self.memory = MemoryCache()  # shot-level values: the modes, the simulation
+        #: per-frame values are used for a frame or two: a small cache lets their memory be reused
+        self.frame_memory = MemoryCache(FRAME_MEMORY_BYTES)
         self._hashes: dict[tuple[str, int | None], str] = {}
         self.stats = {"computed": [], "disk_hits": [], "memory_hits": 0}
         self._memo: dict = {}
@@ -351,7 +356,8 @@ class Graph:
         """The output of node ``name`` at shot frame ``frame`` (computed once per hash)."""
         node = self.nodes[name]
         h = self.hash(name, frame)
-        value = self.memory.get(h, MISSING)
+        memory = self.frame_memory if self.depends_on_frame(name) else self.memory
+        value = memory.get(h, MISSING)
         if value is not MISSING:
             self.stats["memory_hits"] += 1
             return value
@@ -369,7 +375,7 @@ class Graph:
                 if node.type.persist:
                     info = {"node": name, "node_version": node.type.version, "shot": self.shot.label}
                     self.disk.put(node.type.op, h, node.type.output, value, info)
-        self.memory.put(h, value)
+        memory.put(h, value)
         return value
 
     def _compute(self, node: NodeInstance, frame: int) -> Any:

@@ -8,22 +8,24 @@ and one file of the sequence (``plate.1001.png``) mean the same files everywhere
 from __future__ import annotations
 
 import os
+from functools import lru_cache
 
 import fileseq
 
 from vfxmodal.errors import ParameterError
 
 
+@lru_cache(maxsize=256)
 def _sequence(path: str) -> fileseq.FileSequence | None:
     try:
-        return fileseq.FileSequence(os.fspath(path), pad_style=fileseq.PAD_STYLE_HASH1)
+        return fileseq.FileSequence(path, pad_style=fileseq.PAD_STYLE_HASH1)
     except Exception:  # fileseq's ParseException: not a pattern we know
         return None
 
 
 def is_pattern(path: str) -> bool:
     """Whether ``path`` holds a frame pattern (not a frame number, not a plain file name)."""
-    seq = _sequence(path)
+    seq = _sequence(os.fspath(path))
     return seq is not None and bool(seq.padding()) and seq.frameSet() is None
 
 
@@ -39,7 +41,7 @@ def as_pattern(path: str) -> str | None:
     → ``a.####.png``), else None (a single file, a video)."""
     if is_pattern(path):
         return path
-    seq = _sequence(path)
+    seq = _sequence(os.fspath(path))
     if seq is None or seq.frameSet() is None:
         return None
     pad = "#" * seq.zfill()
