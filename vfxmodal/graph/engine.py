@@ -145,7 +145,7 @@ def load_op(op: str) -> NodeType:
         else:
             spec = importlib.util.spec_from_file_location(f"vfxmodal_plugin_{op}", path)
             module = importlib.util.module_from_spec(spec)
-            sys.modules[spec.name] = module  # so its code can be fingerprinted and its classes pickled
+            sys.modules[spec.name] = module  # so its code can be fingerprinted like a built-in's
             spec.loader.exec_module(module)
         node = module.NODE()
     except Exception as exc:
