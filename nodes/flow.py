@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import FlowSpec
-from vfxmodal.math.extract import DEFAULT_SIGMA
+from vfxmodal.math.extract import DEFAULT_SIGMA, MIN_FRAMES
 
 
 class Flow(NodeType):
@@ -46,16 +46,20 @@ class Flow(NodeType):
 
     def check(self, chk):
         facts = chk.own_facts()
-        if facts and facts["frames"][1] - facts["frames"][0] + 1 < 16:
-            chk.problem(
-                "frames", f"{facts['frames'][1] - facts['frames'][0] + 1} frames; modal analysis needs at least 16"
-            )
-        if chk.params["mask"] and facts:
+        if not facts:
+            return
+        count = facts["frames"][1] - facts["frames"][0] + 1
+        if count < MIN_FRAMES:
+            chk.problem("frames", f"{count} frames; modal analysis needs at least {MIN_FRAMES}")
+        if chk.params["mask"]:
             import cv2
 
             m = cv2.imread(chk.params["mask"], cv2.IMREAD_GRAYSCALE)
             if m is None:
                 chk.problem("mask", f"{chk.params['mask']}: cannot read this image")
+            elif (m.shape[1], m.shape[0]) != tuple(facts["size"]):
+                w, h = facts["size"]
+                chk.problem("mask", f"{chk.params['mask']} is {m.shape[1]}x{m.shape[0]}, the plate is {w}x{h}")
 
     def compute(self, ctx):
         return FlowSpec(

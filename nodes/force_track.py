@@ -62,8 +62,8 @@ class ForceTrack(NodeType):
             chk.problem(
                 "follow", "a track input needs follow position, displacement or velocity, and follow needs a track"
             )
-        if p["follow"] != "position" and p["point"] is None and not p["points"] and not tracked:
-            chk.problem("point", "give point, points, or a track to follow")
+        if p["follow"] != "position" and p["point"] is None and not p["points"]:
+            chk.problem("point", "give point, points, or a track to follow (follow: position)")
         if p["point"] is not None and p["points"]:
             chk.problem("points", "give point or points, not both")
         if p["release"] is not None and p["at"] and p["release"] <= p["at"][0]:
@@ -93,7 +93,7 @@ class ForceTrack(NodeType):
         elif ctx.param("point") is not None:
             points = [ctx.curve("point")]
         else:
-            raise ParameterError("point: give point, points, or a track to follow")
+            raise ParameterError("point: give point, points, or a track to follow (follow: position)")
         return [
             ForceSource(
                 kind, p, direction, strength, ctx.value("at") or [], ctx.value("release"), ctx.value("maximize")

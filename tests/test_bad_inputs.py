@@ -210,6 +210,11 @@ SHOTS = [
         "flow.mask: {d}/none.png: no such file",
     ),
     (
+        "mask-size",
+        GOOD + ANALYSIS.replace("{PICK}", "{}").replace("{plate: long}}", "{plate: long}, params: {mask: robot.png}}"),
+        "flow.mask: {d}/robot.png is 8x8, the plate is 80x60",
+    ),
+    (
         "track-out",
         GOOD + TRACK.replace("{TRACK}", "{points: [[900, 10]]}"),
         "trk.points: [900, 10] is outside the 480x270 plate",

@@ -33,5 +33,5 @@ def test_nonsense_is_refused():
     ).problems()
     assert problems == ["node.release: frame 1004 is not after the first 'at' frame 1005"]
     assert NodeHarness("force_track", params={"kind": "force"}).problems() == [
-        "node.point: give point, points, or a track to follow"
+        "node.point: give point, points, or a track to follow (follow: position)"
     ]
