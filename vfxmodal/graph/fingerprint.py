@@ -55,6 +55,7 @@ def clear() -> None:
     """Forget the fingerprints computed so far."""
     code_fingerprint.cache_clear()
     _closure.cache_clear()
+    _imports.cache_clear()
 
 
 @cache
@@ -90,7 +91,8 @@ def _origin(name: str) -> str | None:
     return origin if origin and origin.endswith(".py") else None
 
 
-def _imports(path: str, package: str) -> set[str]:
+@cache
+def _imports(path: str, package: str) -> frozenset[str]:
     tree = ast.parse(Path(path).read_text(), path)
     out: set[str] = set()
     for node in ast.walk(tree):
@@ -105,4 +107,4 @@ def _imports(path: str, package: str) -> set[str]:
                 mod = node.module or ""
             out.add(mod)
             out.update(f"{mod}.{a.name}" for a in node.names)  # `from . import x` may name a module
-    return out
+    return frozenset(out)

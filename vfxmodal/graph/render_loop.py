@@ -12,6 +12,7 @@ import os
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import fileseq
@@ -66,6 +67,34 @@ def render(
     # the analysis and the simulation once, up front: an error there is an error of every frame
     for name in graph.shot_level():
         graph.evaluate(name, frames[0])
+    with _frame_threads(workers):
+        return _render_frames(graph, frames, outputs, skip_existing, workers)
+
+
+@contextmanager
+def _frame_threads(workers: int):
+    """While frames are written on ``workers`` threads, the per-frame kernels (numba's synthesis and
+    warp, OpenCV's inpainting) use the other cores only: on 2 cores, numba's threads and the EXR writers oversubscribed
+    them (a render of the demo took 1.4x as long; see docs/performance.md). Results do not depend
+    on the thread count."""
+    import cv2
+    import numba
+
+    from vfxmodal.math.pyramid import WORKERS
+
+    threads = max(1, WORKERS - max(1, workers))
+    before, before_cv = numba.get_num_threads(), cv2.getNumThreads()
+    numba.set_num_threads(min(before, threads))
+    cv2.setNumThreads(threads)  # OpenCV's inpainting and resampling too
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+        cv2.setNumThreads(before_cv)
+
+
+def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_existing: bool, workers: int):
+    shot = graph.shot
     result = RenderResult()
     pending: deque = deque()
     total = len(frames)
