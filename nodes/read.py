@@ -17,9 +17,10 @@ class Read(NodeType):
         ),
         "colorspace": Param(
             "choice",
-            "srgb",
-            "encoding of the plate's colour: srgb (video, PNG) or linear (EXR)",
-            choices=("srgb", "linear"),
+            "auto",
+            "encoding of the plate's colour: auto (EXR as stored, scene-linear; video, PNG, TIFF decoded "
+            "from sRGB), or srgb / linear to say so",
+            choices=("auto", "srgb", "linear"),
         ),
     }
     output = "clip"

@@ -30,3 +30,17 @@ def test_a_missing_plate_and_a_bad_rate_are_reported_before_reading(staged):
         NodeHarness("read", params={"path": "nothing.####.png", "fps": 60}, folder=staged).evaluate()
     with pytest.raises(ParameterError, match="fps: expected > 0"):
         NodeHarness("read", params={"path": "plate.####.png", "fps": -24}, folder=staged)
+
+
+def test_an_exr_plate_is_read_as_stored_without_a_round_trip(tmp_path):
+    from vfxmodal.io.exr import write_exr
+
+    values = np.array([0.18, -0.05, 2.5, 1.0], np.float32)
+    for f in range(1001, 1004):
+        rgb = np.tile(values, (4, 1)).astype(np.float32)  # 4x4, one value per column
+        write_exr(str(tmp_path / f"p.{f}.exr"), {c: rgb for c in "RGB"}, {}, "zip")
+    for colorspace in ("auto", "linear"):
+        clip = NodeHarness("read", params={"path": "p.####.exr", "fps": 24, "colorspace": colorspace}, folder=tmp_path)
+        rgba = clip.evaluate().rgba(1002)
+        # 0.18 stays 0.18 (it came out 0.461 before), negatives and values above 1 survive
+        assert np.array_equal(rgba[0, :, 0], values), rgba[0, :, 0]

@@ -46,11 +46,7 @@ class Clip:
 
     def rgba(self, plate_frame: int) -> np.ndarray:
         """One plate frame as scene-linear premultiplied RGBA float32 (H, W, 4), alpha 1."""
-        from vfxmodal.math.colour import srgb_to_linear
-
-        rgb = self.plate().read_rgb(plate_frame)
-        if self.colorspace == "srgb":
-            rgb = srgb_to_linear(rgb)
+        rgb = self.plate().read_linear_rgb(plate_frame, self.colorspace)
         return np.dstack([rgb, np.ones(rgb.shape[:2], np.float32)])
 
 

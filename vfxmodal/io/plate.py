@@ -23,7 +23,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError, PlateError
 from vfxmodal.io.sequence import as_pattern, files_on_disk, is_pattern
-from vfxmodal.math.colour import linear_to_srgb
+from vfxmodal.math.colour import linear_to_srgb, srgb_to_linear
 
 log = logging.getLogger("vfxmodal")
 
@@ -248,10 +248,18 @@ class Plate:
                 return v
         return Fraction(self.fps).limit_denominator(1001)
 
-    def _read_sequence_frame(self, number: int) -> np.ndarray:
+    @property
+    def is_exr(self) -> bool:
+        """Whether the frames are EXR (scene-linear by convention)."""
+        return self.kind == "sequence" and self._seq.frame(self._all_frames[0]).lower().endswith(".exr")
+
+    def _read_sequence_frame(self, number: int, linear: bool = False) -> np.ndarray:
+        """Frame ``number`` as read (OpenCV BGR order); an EXR's values as they are with ``linear``,
+        else display-encoded for the flow stage."""
         fname = self._seq.frame(number)
         if fname.lower().endswith(".exr"):
-            return _read_exr_luma_rgb(fname)
+            img = _read_exr(fname)
+            return img if linear else linear_to_srgb(img)
         img = cv2.imread(fname, cv2.IMREAD_UNCHANGED)
         if img is None:
             raise PlateError(f"{fname}: frame {number}: cannot read this image")
@@ -297,13 +305,28 @@ class Plate:
 
         Defaults to the first frame of the range, the reference (rest) frame of the analysis.
         """
+        return self._read_rgb(number, linear=False)
+
+    def read_linear_rgb(self, number: int | None = None, colorspace: str = "auto") -> np.ndarray:
+        """One frame as scene-linear float32 RGB, shape (height, width, 3), for compositing.
+
+        An EXR's values are returned as stored (negatives and values above 1 kept) unless
+        ``colorspace`` says ``srgb``; other files are decoded from sRGB unless it says ``linear``.
+        """
+        if colorspace not in ("auto", "srgb", "linear"):
+            raise ParameterError(f"colorspace: expected auto, srgb or linear, got {colorspace!r}")
+        rgb = self._read_rgb(number, linear=True)
+        encoded = colorspace == "srgb" or (colorspace == "auto" and not self.is_exr)
+        return srgb_to_linear(rgb) if encoded else rgb
+
+    def _read_rgb(self, number: int | None, linear: bool) -> np.ndarray:
         number = self.first_frame if number is None else number
         if self.kind == "video":
             if not 1 <= number <= self._all_frames[-1]:
                 raise PlateError(f"{self.path}: frame {number} is outside the video's frames 1-{self._all_frames[-1]}")
             img, where = self._read_video_frame(number), self.path
         else:
-            img, where = self._read_sequence_frame(number), self._seq.frame(number)
+            img, where = self._read_sequence_frame(number, linear), self._seq.frame(number)
         if img.ndim == 2:
             img = np.repeat(img[:, :, None], 3, axis=2)
         out = self._prepare(img, number, where, luma=False)
@@ -318,8 +341,8 @@ class Plate:
         )
 
 
-def _read_exr_luma_rgb(fname: str) -> np.ndarray:
-    """Read an EXR frame as display-encoded BGR float32 (OpenCV order), for the flow stage."""
+def _read_exr(fname: str) -> np.ndarray:
+    """An EXR frame's colour as stored: scene-linear BGR float32 (OpenCV order), or Y."""
     import OpenEXR
 
     try:
@@ -333,5 +356,4 @@ def _read_exr_luma_rgb(fname: str) -> np.ndarray:
         img = ch["Y"].pixels.astype(np.float32)
     else:
         raise PlateError(f"{fname}: no R,G,B or Y channels (found {', '.join(sorted(ch))})")
-    # scene-linear to a display-like encoding, so noise and contrast behave as in video
-    return linear_to_srgb(img)
+    return img
