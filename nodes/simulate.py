@@ -39,7 +39,16 @@ class Simulate(NodeType):
     reads_shot = True
 
     def check(self, chk):
-        count = chk.facts("modes").get("count")
+        facts = chk.facts("modes")
+        count = facts.get("count")
+        top = max(facts.get("frequencies") or [0.0])
+        shown = top * chk.params["time_scale"]  # Hz of playback
+        if shown > chk.shot.fps / 2:
+            chk.warn(
+                "time_scale",
+                f"the {top:g} Hz mode plays at {shown:g} Hz, above half the shot's {chk.shot.fps:g} fps: it strobes "
+                f"(aliases) in the render; time_scale <= {chk.shot.fps / 2 / top:.3g} shows it",
+            )
         for name in ("mass", "damping"):
             value = chk.params[name]
             if count is not None and isinstance(value, list) and len(value) not in (1, count):

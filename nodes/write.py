@@ -9,6 +9,7 @@ from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import WriteJob
 from vfxmodal.io.exr import COMPRESSIONS, exr_channels
+from vfxmodal.io.plate import rational_fps
 from vfxmodal.io.sequence import frame_path
 
 
@@ -54,10 +55,9 @@ class Write(NodeType):
     def compute(self, ctx):
         path = self.output_path(ctx.node.params, ctx.frame)
         img = ctx.input("image")
-        from fractions import Fraction
 
         header = {
-            "framesPerSecond": Fraction(ctx.shot.fps).limit_denominator(1001),
+            "framesPerSecond": rational_fps(ctx.shot.fps),
             "owner": "vfxmodal",
             "comments": f"shot {ctx.shot.name}, node {ctx.name}, frame {ctx.frame}",
             "vfxmodal/version": __version__,

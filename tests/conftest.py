@@ -74,3 +74,16 @@ def long_video(tmp_path_factory) -> Path:
         out.write((rng.random((24, 32, 3)) * 255).astype(np.uint8))
     out.release()
     return folder
+
+
+@pytest.fixture(autouse=True)
+def _vfxmodal_log_reaches_caplog():
+    """The CLI, run in-process by some tests, gives the vfxmodal logger its own stderr handler and
+    stops propagation; undo that so every test's caplog sees the log."""
+    import logging
+
+    yield
+    log = logging.getLogger("vfxmodal")
+    log.handlers[:] = []
+    log.propagate = True
+    log.setLevel(logging.NOTSET)

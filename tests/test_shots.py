@@ -37,3 +37,20 @@ def test_every_problem_is_reported_at_once_and_cycles_are_found(staged):
     )
     with pytest.raises(ShotError, match="cycle: a -> b -> a"):
         load_shot(shot)
+
+
+def test_a_mode_that_would_strobe_is_warned_about(staged, caplog):
+    import logging
+
+    shot = staged / "t.yaml"
+    shot.write_text(GOOD.replace("forces: [poke]}", "forces: [poke]}\n    params: {time_scale: 5}"))
+    with caplog.at_level(logging.WARNING, logger="vfxmodal"):
+        load_shot(shot, cache_dir=staged / "c")
+    (msg,) = [r.getMessage() for r in caplog.records if "strobes" in r.getMessage()]
+    assert "sim.time_scale: the 6.5 Hz mode plays at 32.5 Hz, above half the shot's 24 fps" in msg
+    assert "time_scale <= 1.85 shows it" in msg and "(t.yaml line" in msg
+    caplog.clear()
+    shot.write_text(GOOD)
+    with caplog.at_level(logging.WARNING, logger="vfxmodal"):
+        load_shot(shot, cache_dir=staged / "c")
+    assert not [r for r in caplog.records if "strobes" in r.getMessage()]

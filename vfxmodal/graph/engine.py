@@ -247,6 +247,12 @@ class Check:
         """Report a problem with ``param`` (None: with the node as a whole)."""
         self._problems.append((self.node.name, param, message))
 
+    def warn(self, param: str | None, message: str) -> None:
+        """Something legal that is probably not what the user wants (logged, not an error)."""
+        item = (self.node.name, param, message)
+        if item not in self.graph.warnings:
+            self.graph.warnings.append(item)
+
     def connected(self, name: str) -> bool:
         return bool(self.node.inputs.get(name))
 
@@ -283,6 +289,8 @@ class Graph:
         self._per_frame: dict[str, bool] = {}
         self._facts: dict[str, dict] = {}
         self._fact_problems: list[tuple[str, str | None, str]] = []
+        #: (node, parameter, message) of what validation found legal but suspicious
+        self.warnings: list[tuple[str, str | None, str]] = []
 
     def memo(self, key: tuple, make):
         """A value derived from hashed inputs, made once per graph (e.g. a layout of the mode shapes)."""

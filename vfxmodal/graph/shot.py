@@ -23,6 +23,7 @@ the parameter and the YAML line, before any work starts.
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 from pathlib import Path
@@ -34,6 +35,8 @@ import yaml
 from vfxmodal.errors import ParameterError, VfxmodalError
 from vfxmodal.graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op, validate
 from vfxmodal.graph.cache import default_cache_dir
+
+log = logging.getLogger("vfxmodal")
 
 SCHEMA = 1
 #: most values a shot file may expand to (YAML aliases can make a small file huge)
@@ -229,6 +232,9 @@ def load_shot(
             problems.append(f"{node_name}.{param}: {message} {at('nodes', node_name, 'params', param)}")
     if problems:
         raise ShotError(str(path), problems)
+    for node_name, param, message in graph.warnings:
+        where = at("nodes", node_name, "params", param) if param else at("nodes", node_name)
+        log.warning("warning: %s%s: %s %s", node_name, f".{param}" if param else "", message, where)
     return graph
 
 

@@ -56,6 +56,16 @@ class Roi:
         return f"{self.x},{self.y},{self.w},{self.h}"
 
 
+def rational_fps(fps: float) -> Fraction:
+    """A frame rate as the rational EXR headers carry: the NTSC rates exactly (23.976 → 24000/1001,
+    29.97 → 30000/1001, 59.94 → 60000/1001, and their multiples), others to within 1/1001."""
+    for base in (24, 30, 60, 120, 240):
+        ntsc = Fraction(base * 1000, 1001)
+        if abs(fps - float(ntsc)) < 5e-4 * base / 24:
+            return ntsc
+    return Fraction(fps).limit_denominator(1001)
+
+
 def parse_frame_range(text: str | None) -> tuple[int, int] | None:
     """Parse a contiguous frame range such as ``"1001-1100"`` into (first, last), inclusive."""
     if text is None or str(text).strip() == "":
@@ -242,11 +252,7 @@ class Plate:
     @property
     def fps_fraction(self) -> Fraction:
         """The capture rate as a rational, as EXR's ``framesPerSecond`` wants it."""
-        known = {23.976: Fraction(24000, 1001), 29.97: Fraction(30000, 1001), 59.94: Fraction(60000, 1001)}
-        for k, v in known.items():
-            if abs(self.fps - k) < 5e-4:
-                return v
-        return Fraction(self.fps).limit_denominator(1001)
+        return rational_fps(self.fps)
 
     @property
     def is_exr(self) -> bool:
