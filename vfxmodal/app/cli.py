@@ -146,6 +146,20 @@ def build_parser() -> argparse.ArgumentParser:
     shot_parser("info", "frames, outputs, node hashes and what is cached")
     sub.add_parser("nodes", help="every node type and its parameters", description="List every node type.")
 
+    v = sub.add_parser(
+        "preview",
+        help="an H.264 review movie of a rendered shot or an EXR sequence",
+        description="Encode a rendered shot (its first writer's frames, with the frame number and an arrow "
+        "at every force while it acts) or any EXR sequence as H.264, and optionally plot the displacement "
+        "at each force point over the shot.",
+    )
+    v.add_argument("input", help="shot file (YAML, rendered) or an EXR sequence (render.####.exr)")
+    v.add_argument("-o", "--output", required=True, help="movie to write (.mp4 or .mov)")
+    v.add_argument("--plot", metavar="PNG", help="shot only: also plot the displacement at the force points")
+    v.add_argument("--fps", type=_positive("--fps"), help="sequence only: playback rate (default: the EXR header's)")
+    v.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE", help="as for render")
+    v.add_argument("--cache", help="as for render")
+
     c = sub.add_parser(
         "cache",
         help="show or trim the on-disk cache of the analysis",
@@ -224,8 +238,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"report       {', '.join(res.report)}")
     print(
         f"render       {os.path.join(args.dir, 'render', args.scene + '.####.exr')} "
-        f"({len(res.render.written)} frames of scenes/{args.scene}.yaml); preview {res.preview}"
+        f"({len(res.render.written)} frames of scenes/{args.scene}.yaml); stills {res.preview}"
     )
+    print(f"movie        {res.movie} (frame numbers and force arrows burnt in); motion {res.motion_plot}")
     print("known mode    recovered          error")
     sel = scene.mask > 0.5
     for f_true, shape in zip(scene.frequencies, scene.shapes, strict=True):
@@ -329,6 +344,22 @@ def cmd_nodes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_preview(args: argparse.Namespace) -> int:
+    from vfxmodal.app.preview import sequence_preview, shot_preview
+
+    if args.input.lower().endswith((".yaml", ".yml")):
+        if args.fps:
+            raise ParameterError("--fps is for a sequence; a shot plays at its own fps")
+        args.shot = args.input
+        out = shot_preview(_load(args), args.output, args.plot)
+    else:
+        if args.plot or args.set:
+            raise ParameterError("--plot and --set need a shot file")
+        out = sequence_preview(args.input, args.output, args.fps)
+    log.info("wrote %s%s", out, f" and {args.plot}" if args.plot else "")
+    return 0
+
+
 def cmd_cache(args: argparse.Namespace) -> int:
     from vfxmodal.graph.cache import DiskCache, parse_size
 
@@ -381,6 +412,7 @@ def main(argv: list[str] | None = None) -> int:
             "info": cmd_info,
             "nodes": cmd_nodes,
             "cache": cmd_cache,
+            "preview": cmd_preview,
         }
         return commands[args.command](args)
     except VfxmodalError as exc:

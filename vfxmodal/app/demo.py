@@ -40,6 +40,8 @@ class DemoResult:
     analysis: Analysis
     render: RenderResult
     preview: str
+    movie: str | None = None
+    motion_plot: str | None = None
 
 
 def scene_file(name: str) -> str:
@@ -79,7 +81,13 @@ def run_demo(folder: str, name: str = "demo") -> DemoResult:
     result = render(graph)
     preview = os.path.join(folder, f"{name}_preview.png")
     write_preview(result.written, preview)
-    return DemoResult(scene, pattern, modes_path, report, analysis, result, preview)
+    movie = plot = None
+    if not result.failed:  # the review movie and the motion at the force points
+        from vfxmodal.app.preview import shot_preview
+
+        movie, plot = os.path.join(folder, f"{name}.mp4"), os.path.join(folder, f"{name}_motion.png")
+        shot_preview(graph, movie, plot)
+    return DemoResult(scene, pattern, modes_path, report, analysis, result, preview, movie, plot)
 
 
 def write_preview(frames: list[str], path: str, count: int = 4, width: int = 480) -> None:
