@@ -9,7 +9,6 @@ mistake is found.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import cv2
@@ -398,4 +397,3 @@ def test_a_bad_flag_plate_or_file_is_one_clear_line(folder, capsys, name, argv, 
 
 def test_the_table_is_long_enough():
     assert len(SHOTS) + len(FLAGS) >= 60
-    assert os.path.basename(__file__) == "test_bad_inputs.py"

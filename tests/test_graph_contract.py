@@ -4,7 +4,6 @@ the code that computed a value is part of its key."""
 import shutil
 import textwrap
 
-import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
@@ -167,7 +166,6 @@ def test_required_parameters_are_declared(staged):
         node = load_op(op)
         required = {k for k, p in node.params.items() if p.default is REQUIRED}
         assert required == set(REQUIRED_PARAMS.get(op, {})), op
-    assert np.isfinite(1.0)
 
 
 def test_in_a_shot_an_edit_moves_the_hashes_downstream_of_it_only(staged):

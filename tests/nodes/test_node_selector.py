@@ -1,6 +1,5 @@
 """selector: peaks of the bank become modes, at the bar's frequencies; settings checked at validation."""
 
-import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
@@ -29,4 +28,3 @@ def test_selection_beyond_nyquist_or_inverted_is_refused(banked):
     assert problems and problems[0].startswith("node.freqs: 31 Hz is above the Nyquist limit 30 Hz")
     with pytest.raises(ParameterError, match="count: expected >= 1, got 0"):
         NodeHarness("selector", inputs={"bank": bank}, params={"count": 0})
-    assert np.isfinite(bank.fps)
