@@ -30,16 +30,10 @@ class Read(NodeType):
 
         p = chk.params
         try:
-            plate = Clip(p["path"], p["fps"], p["offset"], p["colorspace"]).plate()
+            return Clip(p["path"], p["fps"], p["offset"], p["colorspace"]).facts()
         except VfxmodalError as exc:
             chk.problem("path", str(exc).removeprefix(f"{p['path']}: "))
             return {}
-        return {
-            "fps": plate.fps,
-            "frames": (plate.frame_numbers[0], plate.frame_numbers[-1]),
-            "size": (plate.width, plate.height),
-            "offset": p["offset"],
-        }
 
     def compute(self, ctx):
         clip = Clip(ctx.value("path"), ctx.value("fps"), ctx.value("offset"), ctx.value("colorspace"))

@@ -82,9 +82,7 @@ def test_a_damaged_or_foreign_entry_is_ignored_with_a_warning_and_recomputed(slo
         (entry / "entry.json").write_text("{not json")
     else:
         key = {"foreign-key": "key", "newer-format": "version", "bad-kind": "kind"}[damage]
-        meta[key] = {"key": "0" * 64, "version": 99, "kind": "image"}[
-            damage.split("-")[0] == "foreign" and "key" or key
-        ]
+        meta[key] = {"key": "0" * 64, "version": 99, "kind": "image"}[key]
         (entry / "entry.json").write_text(json.dumps(meta))
     with caplog.at_level(logging.WARNING, logger="vfxmodal"):
         value, n = run()

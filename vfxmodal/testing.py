@@ -44,9 +44,7 @@ class _Given(NodeType):
         if self.output == "bank":
             return {"fps": float(v.fps)}
         if self.output == "clip":
-            plate = v.plate()
-            first, last = plate.frame_numbers[0], plate.frame_numbers[-1]
-            return {"fps": plate.fps, "frames": (first, last), "size": (plate.width, plate.height), "offset": v.offset}
+            return v.facts()
         return {}
 
     def compute(self, ctx):

@@ -1,5 +1,8 @@
 """write: one EXR per frame, atomically, with the data layers and provenance in the header."""
 
+import os
+import stat
+
 import numpy as np
 import OpenEXR
 
@@ -16,6 +19,9 @@ def test_a_frame_is_written_with_its_layers(tmp_path):
     job = h.evaluate(1003)
     assert isinstance(job, WriteJob) and job.path == str(tmp_path / "out" / "r.1003.exr")
     job.run()
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(os.stat(job.path).st_mode) == 0o666 & ~umask  # readable by the farm, not private
     f = OpenEXR.File(job.path, separate_channels=True)
     ch = f.channels()
     assert np.array_equal(ch["R"].pixels, rgba[..., 0]) and np.all(ch["forward.u"].pixels == 1.5)

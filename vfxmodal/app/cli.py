@@ -361,23 +361,23 @@ def cmd_preview(args: argparse.Namespace) -> int:
 
 
 def cmd_cache(args: argparse.Namespace) -> int:
-    from vfxmodal.graph.cache import DiskCache, parse_size
+    from vfxmodal.graph.cache import DiskCache, format_size, parse_size
 
     disk = DiskCache(_cache_dir(args))
     if args.action == "info":
         entries = disk.entries()
         ok = [e for e in entries if e["ok"]]
         print(f"cache    {disk.folder}")
-        print(f"entries  {len(ok)}, {_size(sum(e['bytes'] for e in ok))} (cap {_size(disk.max_bytes)})")
+        print(f"entries  {len(ok)}, {format_size(sum(e['bytes'] for e in ok))} (cap {format_size(disk.max_bytes)})")
         ops: dict[str, list] = {}
         for e in ok:
             ops.setdefault(e["op"], []).append(e)
         for op, items in sorted(ops.items()):
-            print(f"  {op:<12} {len(items):4d}  {_size(sum(e['bytes'] for e in items))}")
+            print(f"  {op:<12} {len(items):4d}  {format_size(sum(e['bytes'] for e in items))}")
         bad = [e for e in entries if not e["ok"]]
         if bad:
             print(
-                f"unusable {len(bad)}, {_size(sum(e['bytes'] for e in bad))} "
+                f"unusable {len(bad)}, {format_size(sum(e['bytes'] for e in bad))} "
                 "(old pickles, foreign or partial entries; prune removes them)"
             )
         return 0
@@ -386,16 +386,8 @@ def cmd_cache(args: argparse.Namespace) -> int:
     max_bytes = 0 if args.all else parse_size(args.max_size, "--max-size") if args.max_size else disk.max_bytes
     older = args.older_than * 86400 if args.older_than is not None else None
     removed = disk.prune(max_bytes, older)
-    print(f"removed  {len(removed)} entries, {_size(sum(e['bytes'] for e in removed))} from {disk.folder}")
+    print(f"removed  {len(removed)} entries, {format_size(sum(e['bytes'] for e in removed))} from {disk.folder}")
     return 0
-
-
-def _size(n: float) -> str:
-    for unit in ("B", "K", "M", "G", "T"):
-        if n < 1024 or unit == "T":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1024
-    return f"{n:.1f} T"
 
 
 def main(argv: list[str] | None = None) -> int:

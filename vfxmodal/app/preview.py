@@ -9,13 +9,13 @@ The plot shows the simulated displacement at each force point over the shot's fr
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Callable
 
 import cv2
 import numpy as np
 
 from vfxmodal.errors import ParameterError
+from vfxmodal.io.atomic import atomic_write
 from vfxmodal.math.colour import linear_to_srgb
 
 #: an impulse's arrow stays this many frames, so it can be seen
@@ -51,32 +51,19 @@ def write_movie(
         raise ParameterError(f"{path}: no frames to show")
     if not path.lower().endswith((".mp4", ".mov")):
         raise ParameterError(f"-o: a review movie is .mp4 or .mov; got {path!r}")
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=folder)
-    os.close(fd)
-    try:
-        with iio.imopen(tmp, "w", plugin="pyav") as out:
-            out.init_video_stream("libx264", fps=fps, pixel_format="yuv420p")
-            for number, exr in frames:
-                img = read_display(exr)
-                h, w = img.shape[:2]
-                img = np.ascontiguousarray(np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge"))
-                for p, d in arrows(number) if arrows else []:
-                    tip = p + ARROW_PX * d
-                    cv2.arrowedLine(img, _pt(p), _pt(tip), (255, 40, 40), 2, cv2.LINE_AA, tipLength=0.3)
-                label = f"{number}"
-                cv2.putText(img, label, (7, 21), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
-                cv2.putText(img, label, (7, 21), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
-                out.write_frame(img)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a review movie is for sharing
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path) as tmp, iio.imopen(tmp, "w", plugin="pyav") as out:
+        out.init_video_stream("libx264", fps=fps, pixel_format="yuv420p")
+        for number, exr in frames:
+            img = read_display(exr)
+            h, w = img.shape[:2]
+            img = np.ascontiguousarray(np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge"))
+            for p, d in arrows(number) if arrows else []:
+                tip = p + ARROW_PX * d
+                cv2.arrowedLine(img, _pt(p), _pt(tip), (255, 40, 40), 2, cv2.LINE_AA, tipLength=0.3)
+            label = f"{number}"
+            cv2.putText(img, label, (7, 21), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
+            cv2.putText(img, label, (7, 21), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+            out.write_frame(img)
     return path
 
 

@@ -34,6 +34,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import kinds
+from vfxmodal.io.atomic import share
 
 log = logging.getLogger("vfxmodal")
 
@@ -69,6 +70,15 @@ def parse_size(text: str | int | float, what: str = "size") -> int:
     if not (math.isfinite(value) and value >= 0):
         raise ParameterError(f"{what}: expected a size like 20G, 512M or a number of bytes, got {text!r}")
     return int(value)
+
+
+def format_size(n: float) -> str:
+    """Bytes as people read them: ``512 B``, ``1.5 K``, ``20.0 G`` (the units :func:`parse_size` reads)."""
+    for unit in ("B", "K", "M", "G"):
+        if n < 1024:
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} T"
 
 
 def _env_size(name: str, default: int) -> int:
@@ -289,6 +299,7 @@ class DiskCache:
                 for i, a in enumerate(arrays):
                     np.save(tmp / f"{i}.npy", np.ascontiguousarray(a), allow_pickle=False)
                 (tmp / ENTRY).write_text(json.dumps(meta))
+                share(tmp, 0o777)
                 if final.exists():
                     shutil.rmtree(final, ignore_errors=True)
                 os.replace(tmp, final)

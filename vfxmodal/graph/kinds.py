@@ -44,6 +44,13 @@ class Clip:
             self._plate = Plate(self.path, fps=self.fps)
         return self._plate
 
+    def facts(self) -> dict:
+        """What validation needs to know of the plate: ``fps``, ``frames`` (first, last), ``size``
+        (width, height) and ``offset``."""
+        plate = self.plate()
+        first, last = plate.frame_numbers[0], plate.frame_numbers[-1]
+        return {"fps": plate.fps, "frames": (first, last), "size": (plate.width, plate.height), "offset": self.offset}
+
     def rgba(self, plate_frame: int) -> np.ndarray:
         """One plate frame as scene-linear premultiplied RGBA float32 (H, W, 4), alpha 1."""
         rgb = self.plate().read_linear_rgb(plate_frame, self.colorspace)

@@ -33,7 +33,7 @@ import fileseq
 import yaml
 
 from vfxmodal.errors import ParameterError, VfxmodalError
-from vfxmodal.graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, Shot, load_op, validate
+from vfxmodal.graph import ENABLED, REQUIRED, Graph, GraphError, NodeInstance, NodeType, Shot, load_op, validate
 from vfxmodal.graph.cache import default_cache_dir
 
 log = logging.getLogger("vfxmodal")
@@ -273,7 +273,7 @@ def _build_node(name: str, spec: Any, shot: Shot, at, problems: list[str]) -> No
     return NodeInstance(name, ntype, params, inputs, enabled)
 
 
-def coerce_params(ntype, raw: dict, folder: Path) -> tuple[dict[str, Any], list[tuple[str, str]]]:
+def coerce_params(ntype: NodeType, raw: dict, folder: Path) -> tuple[dict[str, Any], list[tuple[str, str]]]:
     """A node's parameters from shot-file values: checked, converted, paths resolved against
     ``folder``, defaults filled in. Returns them and the problems as (parameter, message)."""
     params: dict[str, Any] = {}

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 import cv2
 import numpy as np
 
 from vfxmodal.errors import ParameterError
+from vfxmodal.io.atomic import atomic_write
 
 COMPRESSIONS = ("zip", "zips", "piz", "rle", "zstd", "none")
 
@@ -49,16 +47,7 @@ def write_exr(path: str, channels: dict[str, np.ndarray], header: dict, compress
     """
     import OpenEXR
 
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
     hdr = dict(header)
     hdr["compression"] = _compression(compression)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
-    os.close(fd)
-    try:
+    with atomic_write(path) as tmp:
         OpenEXR.File(hdr, channels).write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

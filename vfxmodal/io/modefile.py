@@ -27,13 +27,13 @@ message to update vfxmodal.
 from __future__ import annotations
 
 import os
-import tempfile
 from fractions import Fraction
 
 import numpy as np
 
 from vfxmodal.errors import ModeFileError
 from vfxmodal.graph.kinds import Mode, ModeSet
+from vfxmodal.io.atomic import atomic_write
 
 CHANNELS = ("x.real", "x.imag", "y.real", "y.imag")
 #: the mode-file format written (1: no format attribute, no quality figures; 2: quality figures)
@@ -79,17 +79,8 @@ def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
             "y.imag": np.ascontiguousarray(shape[:, :, 1].imag, np.float32),
         }
         parts.append(OpenEXR.Part(header, channels, name=f"mode_{i}"))
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
-    os.close(fd)
-    try:
+    with atomic_write(path) as tmp:
         OpenEXR.File(parts).write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def read_modes(path: str | os.PathLike) -> ModeSet:
