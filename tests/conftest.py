@@ -54,6 +54,22 @@ def kicked_two_bars(tmp_path_factory):
     return scene, write_video(tmp_path_factory.mktemp("kicked2") / "two.mp4", scene, "h264-crf20")
 
 
+@pytest.fixture(scope="session")
+def demo_plate(tmp_path_factory):
+    """The demo's plate as a PNG sequence (the bar: 2.5, 6.5, 11 Hz, 240 frames at 60 fps) and its mask."""
+    from vfxmodal.math.synthetic import demo_scene, write_sequence
+
+    folder = tmp_path_factory.mktemp("demo_plate")
+    scene = demo_scene()
+    return folder, write_sequence(folder / "plate", scene), scene
+
+
+@pytest.fixture(scope="session")
+def view_cache(tmp_path_factory) -> str:
+    """One analysis cache for the viewer's tests (the demo plate is analysed once)."""
+    return str(tmp_path_factory.mktemp("view_cache"))
+
+
 @pytest.fixture
 def staged(tmp_path) -> Path:
     """A folder with :func:`stage_files` in it."""

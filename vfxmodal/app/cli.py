@@ -160,6 +160,26 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE", help="as for render")
     v.add_argument("--cache", help="as for render")
 
+    w = sub.add_parser(
+        "view",
+        help="pick modes on the spectrum and poke the object in a browser (the view extra)",
+        description="Serve a page on this machine that shows the spectrum of a plate or shot (click: the shape "
+        "at that frequency; save the selection as a mode file and into the shot's selector), deforms the object "
+        "in real time under the mouse (WebGL2), and records takes as shot files that `vfxmodal render` "
+        "reproduces.",
+    )
+    w.add_argument("input", help="plate (video or sequence), mode file (EXR) or shot file (YAML)")
+    w.add_argument("--fps", type=_positive("--fps"), help="plate only: capture frame rate in Hz")
+    w.add_argument("--mask", help="plate only: PNG the size of the plate, white on the object")
+    w.add_argument("--frames", help="plate only: frames to analyse, e.g. 1-1000")
+    w.add_argument(
+        "-o", "--output", help="mode file Save writes (default: modes.exr for a plate, the file itself for a mode file)"
+    )
+    w.add_argument("--port", type=int, default=0, help="port (default: a free one, printed with the URL)")
+    w.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1: this machine only)")
+    w.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    w.add_argument("--cache", help="on-disk cache folder for the analysis (default ~/.cache/vfxmodal)")
+
     c = sub.add_parser(
         "cache",
         help="show or trim the on-disk cache of the analysis",
@@ -360,6 +380,24 @@ def cmd_preview(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    try:
+        import aiohttp  # noqa: F401
+    except ImportError:
+        raise ParameterError("vfxmodal view needs the view extra: pip install 'vfxmodal[view]'") from None
+    from vfxmodal.app.viewer import open_session, serve
+
+    if not 0 <= args.port <= 65535:
+        raise ParameterError(f"--port: expected 0-65535, got {args.port}")
+    if args.output and not args.output.lower().endswith(".exr"):
+        raise ParameterError(f"-o: a mode file is an EXR; got {args.output!r}")
+    session = open_session(
+        args.input, fps=args.fps, mask=args.mask, frames=args.frames, output=args.output, cache_dir=_cache_dir(args)
+    )
+    serve(session, args.host, args.port, open_browser=not args.no_browser)
+    return 0
+
+
 def cmd_cache(args: argparse.Namespace) -> int:
     from vfxmodal.graph.cache import DiskCache, format_size, parse_size
 
@@ -405,6 +443,7 @@ def main(argv: list[str] | None = None) -> int:
             "nodes": cmd_nodes,
             "cache": cmd_cache,
             "preview": cmd_preview,
+            "view": cmd_view,
         }
         return commands[args.command](args)
     except VfxmodalError as exc:
