@@ -114,6 +114,23 @@ def test_a_mode_file_opens_with_its_modes(plate_session, tmp_path):
         open_session(str(path), fps=30)
 
 
+def test_a_shot_with_a_mode_file_opens_its_plate_and_modes(plate_session, demo_plate, tmp_path):
+    from vfxmodal.io.modefile import write_modes
+
+    folder, pattern, _ = demo_plate
+    write_modes(tmp_path / "m.exr", plate_session.modeset(plate_session.selected))
+    shot = tmp_path / "s.yaml"
+    shot.write_text(
+        "vfxmodal: 1\nshot: s\nframes: 1-5\nfps: 24\nnodes:\n"
+        f"  plate: {{op: read, params: {{path: '{pattern}', fps: 60}}}}\n"
+        "  modes: {op: modes, params: {path: m.exr}}\n"
+    )
+    s = open_session(str(shot))
+    assert s.kind == "shot" and s.bank is None and len(s.selected) == 3
+    assert s.plate_path == pattern and s.rest_frame == 1001 and s.modes_path == (tmp_path / "m.exr").resolve()
+    np.testing.assert_allclose(s.rest, plate_session.rest, atol=1e-6)
+
+
 TAKE = [
     {
         "kind": "pull",
@@ -202,3 +219,19 @@ def test_the_view_command_reports_bad_input_in_one_line(capsys, tmp_path):
     assert "for a plate" in capsys.readouterr().err
     assert main(["view", str(shot), "-o", "x.png", "--no-browser"]) == 2
     assert "EXR" in capsys.readouterr().err
+
+
+def test_the_core_runs_without_the_view_extra(tmp_path):
+    """aiohttp and ruamel.yaml are the view extra: nothing else imports them, and `view` says so."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['aiohttp'] = None; sys.modules['ruamel'] = None\n"
+        "import vfxmodal, vfxmodal.app.cli, vfxmodal.app.viewer, vfxmodal.app.take, vfxmodal.graph\n"
+        "from vfxmodal.app.cli import main\n"
+        "sys.exit(main(['view', 'x.mp4', '--no-browser']))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert "pip install 'vfxmodal[view]'" in r.stderr

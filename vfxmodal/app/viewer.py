@@ -205,6 +205,7 @@ class Session:
             "selector": self.selector,
             "modes": [self.candidates[i].record() for i in self.selected],
             "nyquist": self.nyquist(),
+            "extend": EXTEND_PX,
         }
 
     def spectrum(self) -> dict:

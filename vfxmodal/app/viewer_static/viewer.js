@@ -101,7 +101,7 @@ function drawSpectrum() {
   for (let i = 0; i <= 10; i++) {
     const f = (G.nyq * i) / 10, x = G.fx(f);
     g.beginPath(); g.moveTo(x, spec.y1); g.lineTo(x, G.h - 24); g.stroke();
-    g.fillText(`${f.toPrecision(3)}`, x - 10, G.h - 8);
+    if (i < 10) g.fillText(`${f.toPrecision(3)}`, x - 10, G.h - 8);
   }
   for (let d = Math.ceil(G.lo / 10) * 10; d <= G.hi; d += 10) {
     const y = G.fy(d);
@@ -214,17 +214,23 @@ function drawShape(id) {
   g.putImageData(img, 0, 0);
   const m = V.modes.get(id).rec;
   $("preview-line").textContent = `${m.frequency.toFixed(4)} Hz (${m.requested})  ξ ${fmtDamping(m)}  MPC ${fmt(m.mpc, 3)}  ${fmt(m.snrDb, 1)} dB over the floor` +
-    (V.selected.includes(id) ? "  · selected" : "  · press a or click + to add");
+    (V.selected.includes(id) ? "  · selected" : twin(id) !== undefined ? "  · the selected mode's peak" : "  · press a or click + to add");
 }
 
 const fmt = (v, d) => (v === null || v === undefined ? "–" : v.toFixed(d));
 const fmtDamping = (m) => (m.dampingResolved ? "" : "≤ ") + m.damping.toFixed(4) + (m.dampingError ? ` ± ${m.dampingError.toFixed(4)}` : "");
 
+function twin(id) {
+  // a selected mode within a quarter of a frequency bin of this one (the same peak clicked again)
+  const f = V.modes.get(id).rec.frequency, bin = V.info.frames ? V.info.fps / V.info.frames : 0;
+  return V.selected.find((s) => s !== id && Math.abs(V.modes.get(s).rec.frequency - f) < 0.25 * bin);
+}
+
 function renderTable() {
   const body = $("modes").querySelector("tbody");
   body.innerHTML = "";
   const rows = [...V.selected];
-  if (V.preview !== null && !rows.includes(V.preview)) rows.push(V.preview);
+  if (V.preview !== null && !rows.includes(V.preview) && twin(V.preview) === undefined) rows.push(V.preview);
   rows.sort((a, b) => V.modes.get(a).rec.frequency - V.modes.get(b).rec.frequency);
   for (const id of rows) {
     const m = V.modes.get(id).rec, sel = V.selected.includes(id);
@@ -252,6 +258,7 @@ function setSelection(ids) {
 
 function addMode(id) {
   if (V.selected.includes(id)) return;
+  if (twin(id) !== undefined) { status("that peak is selected already", true); return; }
   if (V.selected.length >= MAX_MODES) { status(`at most ${MAX_MODES} modes`, true); return; }
   setSelection([...V.selected, id]);
 }
@@ -401,7 +408,7 @@ void main() {
 
 const WARP_FS = `#version 300 es
 precision highp float;
-uniform sampler2D disp; uniform sampler2D rest; uniform sampler2D sup; uniform vec2 size;
+uniform sampler2D disp; uniform sampler2D rest; uniform sampler2D sup; uniform vec2 size; uniform vec4 box;
 out vec4 o;
 vec2 D(vec2 p) { return texture(disp, (p + 0.5) / size).xy; }
 float T(ivec2 i) {  // the object at a pixel (0 outside the frame)
@@ -421,6 +428,10 @@ vec3 encode(vec3 c) {  // linear -> sRGB, as vfxmodal.math.colour.linear_to_srgb
 }
 void main() {
   vec2 x = vec2(gl_FragCoord.x - 0.5, size.y - 0.5 - gl_FragCoord.y);  // image pixel, y down
+  if (any(lessThan(x, box.xy)) || any(greaterThanEqual(x, box.zw))) {  // nothing moves out here
+    o = vec4(encode(restAt(x, 0.0)), 1.0);
+    return;
+  }
   // the object pixel that lands here: the fixed point of y = x - D(y) (the forward warp inverted)
   vec2 y = x;
   for (int i = 0; i < 16; i++) {
@@ -450,12 +461,12 @@ void main() {
 }`;
 
 const poke = {
-  canvas: null, gl: null, ok: false, renderer: "", frames: 0, fpsT0: 0, fps: 0,
+  canvas: null, gl: null, ok: false, renderer: "", frames: 0, drawn: 0, fpsT0: 0, fps: 0,
   init() {
     const c = (this.canvas = $("poke"));
     c.width = V.W; c.height = V.H;
     $("arrows").width = V.W; $("arrows").height = V.H;
-    const gl = (this.gl = c.getContext("webgl2", { antialias: false, preserveDrawingBuffer: true, premultipliedAlpha: false }));
+    const gl = (this.gl = c.getContext("webgl2", { antialias: false, premultipliedAlpha: false }));
     if (!gl) { $("renderer").textContent = "WebGL2 is not available in this browser: the poke panel needs it"; return; }
     if (!gl.getExtension("EXT_color_buffer_float")) { $("renderer").textContent = "this GPU cannot render to float textures (EXT_color_buffer_float)"; return; }
     const dbg = gl.getExtension("WEBGL_debug_renderer_info");
@@ -497,6 +508,13 @@ const poke = {
     if (gl.checkFramebufferStatus(gl.FRAMEBUFFER) !== gl.FRAMEBUFFER_COMPLETE) throw new Error("cannot render the displacement field");
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     this.modesTex = gl.createTexture();
+    // the region where shapes (carried past the object) are not zero: the only place anything moves
+    let x0 = V.W, y0 = V.H, x1 = -1, y1 = -1;
+    for (let y = 0; y < V.H; y++) for (let x = 0; x < V.W; x++) {
+      if (V.support[y * V.W + x]) { x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y); }
+    }
+    const m = V.info.extend + 2;
+    this.box = x1 < 0 ? [0, 0, 0, 0] : [Math.max(x0 - m, 0), Math.max(y0 - m, 0), Math.min(x1 + m + 1, V.W), Math.min(y1 + m + 1, V.H)];
     this.ok = true;
     this.upload();
   },
@@ -516,22 +534,29 @@ const poke = {
     const gl = this.gl;
     gl.viewport(0, 0, V.W, V.H);
     gl.bindFramebuffer(gl.FRAMEBUFFER, this.fbo);
+    const [bx0, by0, bx1, by1] = this.box;
+    gl.enable(gl.SCISSOR_TEST);
+    gl.scissor(bx0, by0, bx1 - bx0, by1 - by0);  // texel rows are image rows
     gl.useProgram(this.dispProg);
     gl.activeTexture(gl.TEXTURE0); gl.bindTexture(gl.TEXTURE_2D_ARRAY, this.modesTex);
     gl.uniform1i(gl.getUniformLocation(this.dispProg, "modes"), 0);
     gl.uniform1i(gl.getUniformLocation(this.dispProg, "count"), V.selected.length);
     gl.uniform2fv(gl.getUniformLocation(this.dispProg, "coef"), coef);
     gl.drawArrays(gl.TRIANGLES, 0, 3);
+    gl.disable(gl.SCISSOR_TEST);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     gl.useProgram(this.warpProg);
     const bind = (unit, t, name) => { gl.activeTexture(gl.TEXTURE0 + unit); gl.bindTexture(gl.TEXTURE_2D, t); gl.uniform1i(gl.getUniformLocation(this.warpProg, name), unit); };
     bind(0, this.dispTex, "disp"); bind(1, this.restTex, "rest"); bind(2, this.supTex, "sup");
     gl.uniform2f(gl.getUniformLocation(this.warpProg, "size"), V.W, V.H);
+    gl.uniform4f(gl.getUniformLocation(this.warpProg, "box"), bx0, by0, bx1, by1);
     gl.drawArrays(gl.TRIANGLES, 0, 3);
     this.frames++;
+    this.drawn++;
   },
-  pixels() {
-    // RGBA bytes of the canvas, image rows top to bottom
+  pixels(coef = control.shown) {
+    // RGBA bytes of a frame (the one shown by default), image rows top to bottom
+    this.draw(coef);
     const gl = this.gl, W = V.W, H = V.H, buf = new Uint8Array(W * H * 4), out = new Uint8Array(W * H * 4);
     gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, buf);
     for (let y = 0; y < H; y++) out.set(buf.subarray((H - 1 - y) * W * 4, (H - y) * W * 4), y * W * 4);
@@ -663,10 +688,17 @@ const control = {
 function drawArrows() {
   const c = $("arrows"), g = c.getContext("2d");
   g.clearRect(0, 0, c.width, c.height);
-  const P = control.pointer;
+  let P = control.pointer;
+  if (control.playing) {  // a take's pulls while they hold: from the point, by the keyed amount
+    const n = control.playing.n - 1;
+    const s = control.playing.take.sources.find((s) => s.kind === "pull" && s.direction[n] !== undefined && s.at <= n && (s.release === null || n < s.release));
+    if (!s) return;
+    const d = s.direction[n], k = s.maximize === "velocity" ? 0.1 : 1;
+    P = { start: s.point, now: [s.point[0] + d[0] * s.strength[n] * k, s.point[1] + d[1] * s.strength[n] * k], shift: s.maximize === "velocity" };
+  }
   if (!P) return;
   const [x0, y0] = P.start, [x1, y1] = P.now;
-  g.strokeStyle = P.shift ? "#60d0ff" : "#f0a030"; g.fillStyle = g.strokeStyle; g.lineWidth = 2;
+  g.strokeStyle = P.shift ? "#60d0ff" : "#f0a030"; g.fillStyle = g.strokeStyle; g.lineWidth = 2.5;
   g.beginPath(); g.arc(x0, y0, 4, 0, 2 * Math.PI); g.fill();
   if (Math.hypot(x1 - x0, y1 - y0) < DRAG_THRESHOLD) return;
   const a = Math.atan2(y1 - y0, x1 - x0);
@@ -764,8 +796,7 @@ window.vfx = {
     control.playing = { take, n: take.frames, t0: 0 };  // hold the live loop
     const coefs = control.framesOf(take), out = {};
     for (const n of frames) {
-      poke.draw(coefs[n]);
-      const px = poke.pixels();
+      const px = poke.pixels(coefs[n]);
       let bin = "";
       for (let i = 0; i < px.length; i += 8192) bin += String.fromCharCode.apply(null, px.subarray(i, i + 8192));
       out[n] = btoa(bin);
