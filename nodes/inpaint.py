@@ -10,7 +10,7 @@ from vfxmodal.math.synthesis import inpaint
 
 class Inpaint(NodeType):
     op = "inpaint"
-    doc = "Fills pixels marked in the holes layer; the holes layer is kept so comps can see what was filled."
+    doc = "Fills pixels marked in the holes.A layer; the layer is kept so comps can see what was filled."
     inputs = {
         "image": Input("image", "a warped image with a holes layer"),
         "clean": Input("clip", "a clean plate (method clean)", optional=True),
@@ -38,7 +38,7 @@ class Inpaint(NodeType):
 
     def compute(self, ctx):
         img = ctx.input("image")
-        if "holes" not in img.layers:
+        if "holes.A" not in img.layers:
             raise ParameterError("the input has no holes layer (connect a warp)")
         clean = None
         if ctx.value("method") == "clean":
@@ -47,7 +47,7 @@ class Inpaint(NodeType):
                 raise ParameterError("method clean needs the clean input connected")
             frame = ctx.value("clean_frame")
             clean = clip.rgba(frame if frame is not None else ctx.frame - clip.offset)
-        filled = inpaint(img.rgba, img.layers["holes"] > 0.5, ctx.value("method"), ctx.value("radius"), clean)
+        filled = inpaint(img.rgba, img.layers["holes.A"] > 0.5, ctx.value("method"), ctx.value("radius"), clean)
         return Image(filled, dict(img.layers))
 
 

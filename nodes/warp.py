@@ -1,4 +1,11 @@
-"""warp: D(t) = Σ Re{φ q} applied to the rest frame; larger motion in front; holes marked."""
+"""warp: the object moved by the simulated displacement, as a comp element over the live plate.
+
+Layers, in Nuke's meanings (px, x right, y up): ``forward.u/v`` the motion of each pixel to the next
+shot frame and ``backward.u/v`` to the previous one (what VectorBlur, Kronos and VectorDistort read),
+``displacement.x/y`` the displacement from the rest frame, ``stmap.u/v`` the normalised source
+position for Nuke's STMap node, ``holes.A`` where the object uncovered what was behind it, and
+``matte.A`` the object's matte, warped.
+"""
 
 from __future__ import annotations
 
@@ -6,23 +13,49 @@ import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import Image
-from vfxmodal.math.synthesis import ModalBasis, forward_warp
+from vfxmodal.math.synthesis import ModalBasis, forward_warp, sample_field, stmap, support
+
+#: the layers a warp writes (EXR channel names)
+LAYERS = (
+    "forward.u",
+    "forward.v",
+    "backward.u",
+    "backward.v",
+    "displacement.x",
+    "displacement.y",
+    "stmap.u",
+    "stmap.v",
+    "holes.A",
+    "matte.A",
+)
 
 
 class Warp(NodeType):
     op = "warp"
     doc = (
-        "Warps the rest frame by the simulated displacement (Eq. 18). Outputs RGBA, forward.u / forward.v "
-        "(the displacement shown at each pixel, px, y down) and holes (1 where nothing landed)."
+        "Warps the object of the rest frame by the simulated displacement (Eq. 18) and lays it, with its "
+        "own premultiplied alpha (the matte, or where the modes move anything), over the live plate frame "
+        "(background: plate), the rest frame (rest) or nothing (none: the element alone). Layers (px, y up, "
+        "Nuke's meanings): forward.u/v and backward.u/v (motion to the next/previous frame), displacement.x/y "
+        "(from rest), stmap.u/v (Nuke STMap), holes.A (uncovered), matte.A (the object)."
     )
     inputs = {
-        "image": Input("clip", "the plate; its rest frame is warped"),
+        "image": Input("clip", "the plate: its rest frame is warped, its live frames are the background"),
         "modes": Input("modes", "the modal basis"),
         "state": Input("state", "the simulation"),
     }
     params = {
-        "rest_frame": Param("int", None, "plate frame used as the rest state (default: the plate's first)"),
+        "rest_frame": Param(
+            "int", None, "plate frame of the rest state (default: the first frame the modes were measured on)"
+        ),
         "gain": Param("float", 1.0, "scales the displacement", keyframe=True),
+        "background": Param(
+            "choice",
+            "plate",
+            "under the warped object: plate (the live plate frame), rest (the rest frame) or none",
+            choices=("plate", "rest", "none"),
+        ),
+        "matte": Param("path", None, "the object's matte at rest (PNG/EXR alpha; default: where the modes move)"),
     }
     output = "image"
     per_frame = True
@@ -36,18 +69,70 @@ class Warp(NodeType):
 
     def compute(self, ctx):
         clip = ctx.input("image")
+        modes = ctx.input("modes")
         rest_frame = ctx.value("rest_frame")
-        rest = ctx.memo(
-            ("rest", ctx.input_hash("image"), rest_frame),
-            lambda: clip.rgba(rest_frame if rest_frame is not None else clip.plate().first_frame),
+        if rest_frame is None:
+            rest_frame = reference_frame(modes, clip.plate())
+        rest = ctx.memo(("rest", ctx.input_hash("image"), rest_frame), lambda: clip.rgba(rest_frame))
+        size = rest.shape[:2]
+        basis = ctx.memo(("basis", ctx.input_hash("modes"), size), lambda: ModalBasis(modes, size))
+        matte_path = ctx.value("matte")
+        matte = ctx.memo(
+            ("matte", ctx.input_hash("modes"), matte_path, size),
+            lambda: _matte(matte_path, clip) if matte_path else support(modes, size),
         )
-        basis = ctx.memo(
-            ("basis", ctx.input_hash("modes"), rest.shape[:2]), lambda: ModalBasis(ctx.input("modes"), rest.shape[:2])
-        )
-        d = basis.displacement(ctx.input("state").q(ctx.frame)) * np.float32(ctx.value("gain"))
+        state, frame = ctx.input("state"), ctx.frame
+        gain = np.float32(ctx.value("gain"))
+        q = state.q(frame)
+        d = basis.displacement(q) * gain
         out, fwd, holes = forward_warp(rest, d)
-        layers = {"forward.u": fwd[..., 0], "forward.v": fwd[..., 1], "holes": holes.astype(np.float32)}
-        return Image(out, layers)
+        # per-frame motion of the source pixel shown here: D is linear in q, so D(q') − D(q) = D(q' − q)
+        layers = {}
+        for name, other in (("forward", frame + 1), ("backward", frame - 1)):
+            if other in state.frames:
+                step = basis.displacement(state.q(other)) * np.float32(ctx.value("gain", other)) - d
+                motion = sample_field(step, fwd, holes)
+            else:
+                motion = np.zeros_like(fwd)
+            layers[f"{name}.u"], layers[f"{name}.v"] = motion[..., 0], -motion[..., 1]
+        layers["displacement.x"], layers["displacement.y"] = fwd[..., 0], -fwd[..., 1]
+        layers["stmap.u"], layers["stmap.v"] = stmap(fwd, holes)
+        layers["holes.A"] = holes.astype(np.float32)
+        alpha = sample_field(matte, fwd, holes)
+        layers["matte.A"] = alpha
+        background = ctx.value("background")
+        if background == "rest":
+            rgba = out
+        else:
+            rgba = out * alpha[..., None]
+            if background == "plate":
+                live = clip.rgba(_plate_frame(clip, frame))
+                rgba = rgba + live * (1 - alpha[..., None])
+        return Image(np.ascontiguousarray(rgba, np.float32), {k: layers[k] for k in LAYERS})
+
+
+def reference_frame(modes, plate) -> int:
+    """The plate frame the modes were measured against (the analysis's first), else the plate's first."""
+    rng = str(modes.attributes.get("vfxmodal/frames", ""))
+    first, _, _ = rng.partition("-")
+    try:
+        frame = int(first)
+    except ValueError:
+        return plate.first_frame
+    lo, hi = plate.frame_numbers[0], plate.frame_numbers[-1]
+    return frame if lo <= frame <= hi else plate.first_frame
+
+
+def _plate_frame(clip, shot_frame: int) -> int:
+    """The plate frame under a shot frame, held at the plate's ends (as a Read node holds)."""
+    plate = clip.plate()
+    return int(np.clip(shot_frame - clip.offset, plate.frame_numbers[0], plate.frame_numbers[-1]))
+
+
+def _matte(path: str, clip) -> np.ndarray:
+    from vfxmodal.io.mask import read_mask
+
+    return read_mask(path, clip.plate())
 
 
 NODE = Warp

@@ -78,8 +78,8 @@ def test_demo_runs_and_recovers_its_modes(tmp_path, capsys):
     assert len(frames) == 180  # scenes/demo.yaml rendered
     import OpenEXR
 
-    v = OpenEXR.File(str(frames[18]), separate_channels=True).channels()["forward.v"].pixels
-    assert v[135, 420] == pytest.approx(5.95, abs=0.3)  # eased (flat bezier tangents) to ~6 px by frame 1019
+    v = OpenEXR.File(str(frames[18]), separate_channels=True).channels()["displacement.y"].pixels
+    assert -v[135, 420] == pytest.approx(5.95, abs=0.3)  # y up  # eased (flat bezier tangents) to ~6 px by frame 1019
     errors = [
         float(line.split()[4])
         for line in text.splitlines()

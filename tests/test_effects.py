@@ -158,7 +158,7 @@ def test_forcetree_branches_follow_the_hand(tmp_path):
     for tip in ((290, 70), (260, 135), (230, 200)):
         disp = np.array(
             [
-                OpenEXR.File(p, separate_channels=True).channels()["forward.v"].pixels[tip[1], tip[0]]
+                -OpenEXR.File(p, separate_channels=True).channels()["displacement.y"].pixels[tip[1], tip[0]]
                 for p in res.render.written
             ],
             float,
@@ -177,7 +177,7 @@ def test_robot_demo_rides_and_weighs_on_the_bar(tmp_path):
     assert not res.render.failed and len(res.render.written) == 240
     ch = OpenEXR.File(res.render.written[99], separate_channels=True).channels()  # frame 1100
     x = 75 + (420 - 75) * 99 / 119  # the path of scenes/robot.yaml at frame 1100
-    assert ch["forward.v"].pixels[118, round(x)] > 0.5  # the bar sags under the robot (y down)
+    assert ch["displacement.y"].pixels[118, round(x)] < -0.5  # the bar sags under the robot (y up)
     r, g = ch["R"].pixels.astype(float), ch["G"].pixels.astype(float)
     above = np.arange(r.shape[0])[:, None] < 108  # above the bar: only background (blue) and the robot
     ys, xs = np.nonzero((r > 0.3) & (g < 0.15) & above)  # the robot's red body

@@ -118,6 +118,6 @@ def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir
     graph = load_shot(scene, variables={"FOOTAGE": str(real_dir), "OUT": str(tmp_path)}, cache_dir=tmp_path / "c")
     result = render(graph, frames=list(range(1001, 1012)))
     assert not result.failed and len(result.written) == 11
-    u = OpenEXR.File(str(tmp_path / "fork_pluck.1011.exr"), separate_channels=True).channels()["forward.u"].pixels
+    u = OpenEXR.File(str(tmp_path / "fork_pluck.1011.exr"), separate_channels=True).channels()["displacement.x"].pixels
     left, right = u[60:300, 298:318].mean(), u[60:300, 348:372].mean()
     assert left < -1.0 and right > 1.0, (left, right)  # 4 px pull on the left tine, the right answers

@@ -88,7 +88,8 @@ def ring(project):
 
 
 def test_impulse_rings_at_the_mode_frequency_and_decays_with_its_damping(ring):
-    v = np.array([channels(ring / f"ring.{f}.exr")["forward.v"][TIP[1], TIP[0]] for f in range(1001, 1181)])
+    # displacement from rest, y down (the layer is Nuke's y up)
+    v = -np.array([channels(ring / f"ring.{f}.exr")["displacement.y"][TIP[1], TIP[0]] for f in range(1001, 1181)])
     assert np.abs(v[:5]).max() == 0  # at rest before the impulse at 1005
     t = np.arange(len(v)) / 60.0
     sel = t > 6 / 60.0
@@ -110,8 +111,10 @@ def test_exr_files_follow_the_conventions(ring):
     assert hdr["vfxmodal/shot"] == "ring" and hdr["vfxmodal/node"] == "out"
     assert hdr["compression"] == OpenEXR.ZIP_COMPRESSION
     ch = f.channels()
-    assert set(ch) == {"R", "G", "B", "A", "forward.u", "forward.v", "holes"}
-    assert ch["forward.v"].pixels.dtype == np.float32
+    from vfxmodal.nodes.warp import LAYERS
+
+    assert set(ch) == {"R", "G", "B", "A", *LAYERS}
+    assert all(ch[name].pixels.dtype == np.float32 for name in LAYERS)
     assert not [p for p in os.listdir(ring) if p.startswith(".tmp-")]
 
 
@@ -186,8 +189,8 @@ def test_changing_a_force_rerenders_without_rerunning_the_analysis(project):
     )
     assert second.returncode == 0, second.stderr
     assert "cache hit: select" in second.stderr and "phase flow" not in second.stderr
-    a = channels(project / "a1" / "a.1020.exr")["forward.v"]
-    b = channels(project / "a2" / "a.1020.exr")["forward.v"]
+    a = channels(project / "a1" / "a.1020.exr")["displacement.y"]
+    b = channels(project / "a2" / "a.1020.exr")["displacement.y"]
     assert np.abs(b).max() == pytest.approx(1.8 * np.abs(a).max(), rel=1e-3)  # linear in the force
 
 

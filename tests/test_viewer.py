@@ -223,7 +223,7 @@ def test_a_recorded_take_renders_as_the_page_showed_it(page, viewer, tmp_path):
         rendered = np.round(np.clip(linear_to_srgb(rgb), 0, 1) * 255) / 255
         psnr = 10 * np.log10(1 / np.mean((shown - rendered) ** 2))
         worst = min(worst, psnr)
-        holes = ch["holes"].pixels > 0.5
+        holes = ch["holes.A"].pixels > 0.5
         err = ((shown - rendered) ** 2).mean(axis=2)
         worst_outside = min(worst_outside, 10 * np.log10(1 / err[~holes].mean()))
     print(f"PSNR page vs render: {worst:.1f} dB, outside the holes {worst_outside:.1f} dB")

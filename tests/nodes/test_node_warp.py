@@ -16,5 +16,5 @@ def test_a_one_pixel_mode_moves_the_plate_one_pixel(staged):
     img = NodeHarness("warp", inputs={"image": clip, "modes": modes, "state": state}, frames=(1001, 1001)).evaluate()
     rest = clip.rgba(1001)
     assert np.abs(img.rgba[5:-5, 7:-5] - rest[5:-5, 5:-7]).max() < 1e-5  # shifted by exactly 2 px
-    assert np.allclose(img.layers["forward.u"][5:-5, 7:-5], 2.0)
-    assert (img.layers["holes"][:, :2] == 1).all() and (img.layers["holes"][:, 3:] == 0).all()
+    assert np.allclose(img.layers["displacement.x"][5:-5, 7:-5], 2.0)
+    assert (img.layers["holes.A"][:, :2] == 1).all() and (img.layers["holes.A"][:, 3:] == 0).all()

@@ -309,7 +309,8 @@ class Image:
     rgba : ndarray of float32, shape (H, W, 4)
         Scene-linear, premultiplied colour.
     layers : dict of str to ndarray of float32, shape (H, W)
-        Data channels (``forward.u``, ``forward.v`` in pixels, ``holes`` in [0, 1]); never colour-managed.
+        Data channels by EXR name (a warp's: ``forward.u/v``, ``backward.u/v``, ``displacement.x/y`` in px, y up;
+        ``stmap.u/v``; ``holes.A``, ``matte.A`` in [0, 1]); never colour-managed.
     """
 
     rgba: np.ndarray

@@ -219,6 +219,40 @@ def _sample(image: np.ndarray, fwd: np.ndarray, holes: np.ndarray):  # pragma: n
     return out
 
 
+def sample_field(field: np.ndarray, fwd: np.ndarray, holes: np.ndarray) -> np.ndarray:
+    """A per-source field (H, W, C) read at each target pixel's source (target − fwd), zero in holes.
+
+    The same bilinear sampling as the colour of :func:`forward_warp`: what the source pixel shown at
+    each target carries (its motion to the next frame, its matte).
+    """
+    if field.ndim == 2:
+        return _sample(np.ascontiguousarray(field[:, :, None], np.float32), fwd, holes)[:, :, 0]
+    return _sample(np.ascontiguousarray(field, np.float32), fwd, holes)
+
+
+def stmap(fwd: np.ndarray, holes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nuke's STMap of a warp: the normalised source position of each target pixel.
+
+    Nuke's STMap node samples its input at (u·W, v·H) in Nuke's coordinates (origin at the bottom
+    left, pixel centres at .5), so a target pixel (x, y) (y down, integer centres) showing the source
+    at (x − fx, y − fy) holds u = (x − fx + 0.5) / W, v = 1 − (y − fy + 0.5) / H. Holes map to
+    themselves (their colour is the inpainting's; the holes layer says where).
+    """
+    h, w = fwd.shape[:2]
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
+    sx = np.where(holes, xs, xs - fwd[..., 0])
+    sy = np.where(holes, ys, ys - fwd[..., 1])
+    return ((sx + 0.5) / w).astype(np.float32), (1 - (sy + 0.5) / h).astype(np.float32)
+
+
+def support(modeset: ModeSet, shape: tuple[int, int] | None = None) -> np.ndarray:
+    """Where the modes move anything, float32 (H, W) of 0 or 1: the object's matte when no other is given."""
+    basis_shapes = ModalBasis(modeset, shape).shapes if shape is not None else modeset.stacked()
+    energy = (np.abs(basis_shapes) ** 2).sum(axis=(0, 3))
+    top = float(energy.max(initial=0.0))
+    return (energy > 1e-6 * top).astype(np.float32) if top > 0 else np.ones(energy.shape, np.float32)
+
+
 def inpaint(
     rgba: np.ndarray, holes: np.ndarray, method: str = "telea", radius: float = 3.0, clean: np.ndarray | None = None
 ) -> np.ndarray:
