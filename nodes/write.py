@@ -8,7 +8,7 @@ from vfxmodal import __version__
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import WriteJob
-from vfxmodal.io.exr import COMPRESSIONS, exr_channels
+from vfxmodal.io.exr import COMPRESSIONS, exr_channels, timecode
 from vfxmodal.io.plate import rational_fps
 from vfxmodal.io.sequence import frame_path
 
@@ -58,6 +58,7 @@ class Write(NodeType):
 
         header = {
             "framesPerSecond": rational_fps(ctx.shot.fps),
+            "timeCode": timecode(ctx.frame, ctx.shot.fps),
             "owner": "vfxmodal",
             "comments": f"shot {ctx.shot.name}, node {ctx.name}, frame {ctx.frame}",
             "vfxmodal/version": __version__,

@@ -71,6 +71,7 @@ def test_layers_are_named_as_documented(rendered):
         "R", "G", "B", "A", "forward.u", "forward.v", "backward.u", "backward.v",
         "displacement.x", "displacement.y", "stmap.u", "stmap.v", "holes.A", "matte.A",
     }  # fmt: skip
+    assert spec.getattribute("smpte:TimeCode") is not None  # 1010 at 60 fps: 00:00:08:05, a comp's timecode
     # pulled down at the tip: y up, so the displacement there is negative
     assert ch["displacement.y"][135, 420] < -2
 

@@ -110,6 +110,8 @@ def test_exr_files_follow_the_conventions(ring):
     assert float(hdr["framesPerSecond"]) == 60 and hdr["owner"] == "vfxmodal"
     assert hdr["vfxmodal/shot"] == "ring" and hdr["vfxmodal/node"] == "out"
     assert hdr["compression"] == OpenEXR.ZIP_COMPRESSION
+    tc = hdr["timeCode"]  # frame 1050 at 60 fps: SMPTE frame pairs, 00:00:17:15, first field
+    assert (tc.hours, tc.minutes, tc.seconds, tc.frame, tc.fieldPhase) == (0, 0, 17, 15, False)
     ch = f.channels()
     from vfxmodal.nodes.warp import LAYERS
 

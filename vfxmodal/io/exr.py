@@ -39,6 +39,26 @@ def exr_channels(rgba: np.ndarray, layers: dict[str, np.ndarray], half: bool = T
     return chans
 
 
+def timecode(frame: int, fps: float):
+    """SMPTE timecode of a frame number at a frame rate, as an OpenEXR ``timeCode`` attribute.
+
+    Non-drop-frame, counted at the nominal rate (24 for 23.976, 30 for 29.97), frame 0 being
+    00:00:00:00. Above 30 fps, two frames share a timecode frame and ``fieldPhase`` tells them apart
+    (SMPTE ST 12 for 50 and 60 fps).
+    """
+    import OpenEXR
+
+    nominal = max(1, round(fps))
+    pairs = nominal > 30
+    base = (nominal + 1) // 2 if pairs else nominal
+    n = frame // 2 if pairs else frame
+    tc = OpenEXR.TimeCode()
+    total = int(n) // base
+    tc.hours, tc.minutes, tc.seconds, tc.frame = (total // 3600) % 24, (total // 60) % 60, total % 60, int(n) % base
+    tc.fieldPhase = bool(pairs and frame % 2)
+    return tc
+
+
 def write_exr(path: str, channels: dict[str, np.ndarray], header: dict, compression: str = "zip") -> None:
     """Write one EXR frame atomically: a temporary file in the same folder, then a rename.
 
