@@ -55,7 +55,9 @@ class Attach(NodeType):
     }
     params = {
         "element": Param("path", doc="RGBA image (PNG with alpha)"),
-        "point": Param("vec2", None, "the path p(t) in rest-state plate pixels", units="px", keyframe=True),
+        "point": Param(
+            "vec2", None, "the path p(t) in rest-state plate pixels", units="px", keyframe=True, space="point"
+        ),
         "anchor": Param(
             "vec2", None, "element pixel that sits on the path (default: middle of its bottom edge)", units="px"
         ),

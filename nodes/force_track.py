@@ -21,9 +21,15 @@ class ForceTrack(NodeType):
     inputs = {"track": Input("track", "a track to follow", optional=True)}
     params = {
         "kind": Param("choice", "force", "force, impulse or pull", choices=("force", "impulse", "pull")),
-        "point": Param("vec2", None, "where the force acts, plate pixels [x, y] (y down)", units="px", keyframe=True),
-        "points": Param("points", None, "several points sharing this force (instead of point)", units="px"),
-        "direction": Param("vec2", [0.0, 1.0], "direction [dx, dy] (normalised; y down)", keyframe=True, nonzero=True),
+        "point": Param(
+            "vec2", None, "where the force acts, plate pixels [x, y]", units="px", keyframe=True, space="point"
+        ),
+        "points": Param(
+            "points", None, "several points sharing this force (instead of point)", units="px", space="point"
+        ),
+        "direction": Param(
+            "vec2", [0.0, 1.0], "direction [dx, dy] (normalised)", keyframe=True, nonzero=True, space="direction"
+        ),
         "strength": Param("float", 1.0, "force: px/s² per unit mass; impulse: px/s; pull: px (or px/s)", keyframe=True),
         "at": Param("frames", None, "frame(s) of an impulse, the first frame of a pull or of a force", units="frames"),
         "release": Param("int", None, "frame a pull lets go or a force stops (default: never)", units="frames"),

@@ -25,7 +25,9 @@ class TrackNode(NodeType):
         "source": Param(
             "choice", "lk", "lk (track the plate), csv or nuke (import a file)", choices=("lk", "csv", "nuke")
         ),
-        "points": Param("points", None, "points to track at the shot's first frame, plate pixels (lk)", units="px"),
+        "points": Param(
+            "points", None, "points to track at the shot's first frame, plate pixels (lk)", units="px", space="point"
+        ),
         "path": Param("path", None, "track file (csv or nuke)"),
         "origin": Param("choice", "top-left", "origin of the file's coordinates (Nuke: bottom-left)", choices=ORIGINS),
         "units": Param("choice", "pixels", "units of the file's coordinates", choices=UNITS),

@@ -54,3 +54,23 @@ def test_a_mode_that_would_strobe_is_warned_about(staged, caplog):
     with caplog.at_level(logging.WARNING, logger="vfxmodal"):
         load_shot(shot, cache_dir=staged / "c")
     assert not [r for r in caplog.records if "strobes" in r.getMessage()]
+
+
+def test_a_shot_in_nuke_coordinates_is_the_same_shot_in_image_coordinates(staged):
+    """coordinates: nuke (bottom-left, y up, .5 centres) converts points, keys and directions at load."""
+    image = GOOD.replace(
+        "params: {kind: impulse, point: [10, 10], strength: 5, at: 1002}",
+        "params: {kind: pull, point: {keys: [[1001, [10, 10]], [1005, [20, 30], bezier, [1, 2]]]}, "
+        "direction: [0.6, 0.8], strength: 3, at: 1002, release: 1006}",
+    )
+    nuke = image.replace("[10, 10]", "[10.5, 259.5]").replace(
+        "[20, 30], bezier, [1, 2]", "[20.5, 239.5], bezier, [1, -2]"
+    )
+    nuke = "coordinates: nuke\n" + nuke.replace("direction: [0.6, 0.8]", "direction: [0.6, -0.8]")
+    (staged / "image.yaml").write_text(image)
+    (staged / "nuke.yaml").write_text(nuke)
+    a, b = load_shot(staged / "image.yaml"), load_shot(staged / "nuke.yaml")
+    assert a.hash("sim", 1001) == b.hash("sim", 1001)  # the same forces, exactly
+    (staged / "bad.yaml").write_text("coordinates: maya\n" + GOOD)
+    with pytest.raises(ShotError, match="coordinates: expected image or nuke, got 'maya'"):
+        load_shot(staged / "bad.yaml")

@@ -32,6 +32,10 @@ class Param:
     one per mode) and frames (a frame number or list of frame numbers). ``keyframe`` params also
     accept a curve.
 
+    ``space`` marks a position ("point") or a direction ("direction") in plate pixels: a shot in
+    ``coordinates: nuke`` gives them bottom-left, y up, pixel centres at .5, and they are converted
+    to vfxmodal's image coordinates (top-left, y down, integer centres) once, at load.
+
     Constraints: ``min`` / ``max`` bound every number of the value (each key of a curve, each entry of
     a list; ``min`` is exclusive when ``above`` is true); ``nonzero`` refuses a zero vector; ``check``
     is a validator returning a sentence on what is wrong (or None); a ``path`` that the node reads
@@ -51,6 +55,8 @@ class Param:
     above: bool = False
     nonzero: bool = False
     check: Callable[[Any], str | None] | None = None
+    #: "point" (a position in plate pixels) or "direction": converted from the shot's ``coordinates``
+    space: str = ""
 
     def coerce(self, value: Any) -> Any:
         """Check and convert a shot-file value; raises ParameterError with what was expected."""

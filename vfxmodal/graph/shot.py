@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import fileseq
+import numpy as np
 import yaml
 
 from vfxmodal.errors import ParameterError, VfxmodalError
@@ -175,8 +176,13 @@ def load_shot(
                 return f"({name} line {lines[keys[:n]]})"
         return f"({name})"
 
-    for key in set(doc) - {"vfxmodal", "shot", "frames", "fps", "nodes"}:
-        problems.append(f"unknown top-level key {key!r}; expected vfxmodal, shot, frames, fps, nodes {at(key)}")
+    for key in set(doc) - {"vfxmodal", "shot", "frames", "fps", "nodes", "coordinates"}:
+        problems.append(
+            f"unknown top-level key {key!r}; expected vfxmodal, shot, frames, fps, nodes, coordinates {at(key)}"
+        )
+    coordinates = doc.get("coordinates", "image")
+    if coordinates not in COORDINATES:
+        problems.append(f"coordinates: expected image or nuke, got {coordinates!r} {at('coordinates')}")
     if doc.get("vfxmodal") != SCHEMA:
         problems.append(f"vfxmodal: expected schema version {SCHEMA}, got {doc.get('vfxmodal')!r} {at('vfxmodal')}")
     shot_name = doc.get("shot")
@@ -225,6 +231,10 @@ def load_shot(
     if problems:
         raise ShotError(str(path), problems)
     graph = Graph(shot, instances, Path(cache_dir) if cache_dir else default_cache_dir())
+    if coordinates == "nuke":
+        _from_nuke(graph, at, problems)
+        if problems:
+            raise ShotError(str(path), problems)
     for node_name, param, message in validate(graph):
         if param is None:
             problems.append(f"{node_name}: {message} {at('nodes', node_name)}")
@@ -236,6 +246,57 @@ def load_shot(
         where = at("nodes", node_name, "params", param) if param else at("nodes", node_name)
         log.warning("warning: %s%s: %s %s", node_name, f".{param}" if param else "", message, where)
     return graph
+
+
+#: conventions of the positions and directions a shot file gives
+COORDINATES = ("image", "nuke")
+
+
+def _from_nuke(graph: Graph, at, problems: list[str]) -> None:
+    """Positions and directions of a ``coordinates: nuke`` shot into image coordinates, in place.
+
+    Nuke's viewer reads positions from the bottom-left corner, y up, with pixel centres at .5; the
+    graph works top-left, y down, integer centres: (X, Y) → (X − 0.5, H − Y − 0.5), (dx, dy) → (dx, −dy),
+    H the height of the shot's plate (its first read node).
+    """
+    from vfxmodal.math.curves import Curve, Key
+
+    reads = [n for n, node in graph.nodes.items() if node.type.op == "read"]
+    size = graph.facts(reads[0]).get("size") if reads else None
+    if size is None:
+        problems.append(
+            f"coordinates: nuke needs the plate's height: the shot has no readable read node {at('coordinates')}"
+        )
+        return
+    height = size[1]
+
+    def point(v):
+        return [float(v[0]) - 0.5, height - float(v[1]) - 0.5]
+
+    def direction(v):
+        return [float(v[0]), -float(v[1])]
+
+    for node in graph.nodes.values():
+        for key, decl in node.type.params.items():
+            value = node.params.get(key)
+            if not decl.space or value is None:
+                continue
+            conv = point if decl.space == "point" else direction
+            if isinstance(value, Curve):
+                keys = [
+                    Key(
+                        k.frame,
+                        np.asarray(conv(k.value), float),
+                        k.interp,
+                        None if k.slope is None else np.asarray(direction(k.slope), float),
+                    )
+                    for k in value.keys
+                ]
+                node.params[key] = Curve(keys, value.extrapolate)
+            elif decl.type == "points":
+                node.params[key] = [conv(p) for p in value]
+            else:
+                node.params[key] = conv(value)
 
 
 def _build_node(name: str, spec: Any, shot: Shot, at, problems: list[str]) -> NodeInstance | None:
