@@ -30,7 +30,19 @@ class ForceTrack(NodeType):
         "direction": Param(
             "vec2", [0.0, 1.0], "direction [dx, dy] (normalised)", keyframe=True, nonzero=True, space="direction"
         ),
-        "strength": Param("float", 1.0, "force: px/s² per unit mass; impulse: px/s; pull: px (or px/s)", keyframe=True),
+        "strength": Param(
+            "float",
+            1.0,
+            "force: the static deflection it causes at its point, px (units px), or px/s² per unit modal mass "
+            "(units modal); impulse: px/s; pull: px (or px/s)",
+            keyframe=True,
+        ),
+        "units": Param(
+            "choice",
+            "px",
+            "a force's strength: px (the sag it causes where it acts, the same on any object) or modal",
+            choices=("px", "modal"),
+        ),
         "at": Param("frames", None, "frame(s) of an impulse, the first frame of a pull or of a force", units="frames"),
         "release": Param("int", None, "frame a pull lets go or a force stops (default: never)", units="frames"),
         "maximize": Param(
@@ -102,7 +114,14 @@ class ForceTrack(NodeType):
             raise ParameterError("point: give point, points, or a track to follow (follow: position)")
         return [
             ForceSource(
-                kind, p, direction, strength, ctx.value("at") or [], ctx.value("release"), ctx.value("maximize")
+                kind,
+                p,
+                direction,
+                strength,
+                ctx.value("at") or [],
+                ctx.value("release"),
+                ctx.value("maximize"),
+                ctx.value("units"),
             )
             for p in points
         ]

@@ -26,6 +26,7 @@ nodes:
       follow: velocity               # direction and strength follow the hand's velocity
       points: [[295, 70], [265, 135], [235, 200]]   # the branch tips
       gain: 4.0                      # px/s² per px/s of hand motion
+      units: modal
       smoothing: 2
       dead_zone: 5                   # px/s: a still hand pushes nothing
   sim:

@@ -20,7 +20,8 @@ nodes:
       kind: force                    # the robot's weight, pressing down where it is
       point: &path {keys: [[1001, [75, 113]], [1120, [420, 113]]]}   # along the bar's top edge
       direction: [0, 1]
-      strength: 900                  # px/s² per unit modal mass
+      strength: 900                  # px/s² per unit modal mass: a weight, so it sags the tip most
+      units: modal
       at: 1001
       release: 1120                  # it hops off
   sim:

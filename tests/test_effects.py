@@ -85,7 +85,8 @@ nodes:
   modes: {{op: modes, params: {{path: modes.exr}}}}
   weight:
     op: force_track
-    params: {{kind: force, point: {path}, direction: [0, 1], strength: {weight}, at: 1001, release: 1100}}
+    params: {{kind: force, point: {path}, direction: [0, 1], strength: {weight}, units: modal, at: 1001,
+             release: 1100}}
   sim: {{op: simulate, inputs: {{modes: modes, forces: [weight]}}}}
   warp: {{op: warp, inputs: {{image: plate, modes: modes, state: sim}}}}
   rider:

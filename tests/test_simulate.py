@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from vfxmodal.math.simulate import simulate, step_matrices
 
@@ -37,3 +38,24 @@ def test_step_matches_the_analytic_impulse_response():
     t = h * np.arange(1, 5001) - h / 2  # the impulse acts at the middle of its step
     expected = np.exp(-xi * w * t) * np.sin(wd * t) / (m * wd)
     assert np.abs(np.array(q) - expected).max() < 1e-3 * np.abs(expected).max()
+
+
+def test_a_force_in_px_sags_any_object_by_that_much():
+    """units px: the same strength gives the same static deflection on a 2.5 Hz bar and a 64 Hz fork."""
+    from vfxmodal.graph.kinds import ForceSource
+    from vfxmodal.math.curves import Curve
+    from vfxmodal.math.simulate import run
+
+    rng = np.random.default_rng(3)
+    for freqs in ([2.5, 6.5, 11.0], [64.0, 410.0]):
+        k = len(freqs)
+        phi = (rng.normal(size=(k, 2)) + 1j * rng.normal(size=(k, 2))) * 0.5
+        src = ForceSource(
+            "force", Curve.constant([10.0, 20.0]), Curve.constant([0.6, 0.8]), Curve.constant(3.0), units="px"
+        )
+        fps = 40 * max(freqs)
+        frames = list(range(int(fps * 60 / freqs[0])))  # 60 periods of the lowest mode: settled
+        traj = run(np.array(freqs), np.full(k, 0.2), lambda p, phi=phi: phi, [src], frames, 1 / fps)
+        q = traj.q(frames[-1])
+        sag = (phi * q[:, None]).real.sum(axis=0) @ np.array([0.6, 0.8])
+        assert sag == pytest.approx(3.0, rel=1e-3), (freqs, sag)

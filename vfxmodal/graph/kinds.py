@@ -224,8 +224,9 @@ class ModeSet:
 class ForceSource:
     """One interaction on the object, in plate pixels and shot frames.
 
-    kind ``force``: a force at ``point`` along ``direction`` with a (keyframed) ``strength``
-    (px/s² per unit modal mass: a mode with |φ(p)| = 1 px deflects strength/ω² px statically),
+    kind ``force``: a force at ``point`` along ``direction`` with a (keyframed) ``strength``: with
+    ``units`` "px" the static deflection it causes there (the same number sags any object as much),
+    with "modal" px/s² per unit modal mass (a mode with |φ(p)| = 1 px deflects strength/ω² px),
     acting from ``at[0]`` (default: always) until ``release`` (default: never) — a rider's weight.
     kind ``impulse``: at each frame of ``at``, a velocity kick of ``strength`` px/s along the direction.
     kind ``pull``: from ``at[0]`` until ``release`` the state is set so that ``point`` is displaced by
@@ -240,6 +241,9 @@ class ForceSource:
     at: list[int] = field(default_factory=list)
     release: int | None = None
     maximize: str = "displacement"
+    #: a force's strength: "px", the static deflection it causes at its point along its direction,
+    #: or "modal", px/s² per unit modal mass
+    units: str = "modal"
 
 
 @dataclass

@@ -146,6 +146,9 @@ def run(
             s = float(src.strength(frame))
             if src.kind == "force":
                 if (not src.at or frame >= src.at[0]) and (src.release is None or frame < src.release):
+                    if src.units == "px":  # the static deflection along d at p: Σ cᵢ² / (mᵢ ωᵢ²) per unit force
+                        compliance = float(np.sum(c.real**2 / (masses * omega**2)))
+                        s = s / compliance if compliance > 0 else 0.0
                     force += s * c.real
             elif src.kind == "impulse" and frame in src.at:
                 y[:, 1] += s * c.real / masses
