@@ -122,6 +122,7 @@ class ForceTrack(NodeType):
                 ctx.value("release"),
                 ctx.value("maximize"),
                 ctx.value("units"),
+                follow == "velocity",
             )
             for p in points
         ]
@@ -138,7 +139,7 @@ def _follow(track, mode: str, ctx):
     if sigma > 0:
         xy = ndi.gaussian_filter1d(xy, sigma, axis=0, mode="nearest")
     if mode == "velocity":
-        motion = np.gradient(xy, axis=0) * ctx.shot.fps  # px/s of playback
+        motion = np.gradient(xy, axis=0) * ctx.shot.fps  # px/s of playback (simulate converts to its seconds)
     else:
         ref = ctx.value("reference_frame")
         i = 0 if ref is None else int(np.clip(ref - track.frames[0], 0, len(xy) - 1))

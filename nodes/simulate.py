@@ -80,6 +80,7 @@ class Simulate(NodeType):
             frames,
             scale / ctx.shot.fps,
             per_mode(ctx.value("mass"), k, "mass"),
+            scale,
         )
 
 

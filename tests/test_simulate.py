@@ -59,3 +59,22 @@ def test_a_force_in_px_sags_any_object_by_that_much():
         q = traj.q(frames[-1])
         sag = (phi * q[:, None]).real.sum(axis=0) @ np.array([0.6, 0.8])
         assert sag == pytest.approx(3.0, rel=1e-3), (freqs, sag)
+
+
+def test_a_followed_velocity_is_converted_to_simulated_seconds():
+    """A track's px per playback second is 1/time_scale as many px per simulated second."""
+    from vfxmodal.graph.kinds import ForceSource
+    from vfxmodal.math.curves import Curve
+    from vfxmodal.math.simulate import run
+
+    phi = np.array([[0.3 + 0.1j, 0.9 - 0.2j]])
+
+    def source(strength, followed):
+        point, direction = Curve.constant([1.0, 1.0]), Curve.constant([0.0, 1.0])
+        return ForceSource("force", point, direction, Curve.constant(strength), per_playback_second=followed)
+
+    args = (np.array([2.0]), np.array([0.05]), lambda p: phi)
+    a = run(*args, [source(10.0, True)], list(range(100)), 0.5 / 24, time_scale=0.5)
+    b = run(*args, [source(20.0, False)], list(range(100)), 0.5 / 24, time_scale=0.5)
+    np.testing.assert_allclose(a.state, b.state, rtol=1e-12)
+    assert np.abs(a.state).max() > 0

@@ -244,6 +244,9 @@ class ForceSource:
     #: a force's strength: "px", the static deflection it causes at its point along its direction,
     #: or "modal", px/s² per unit modal mass
     units: str = "modal"
+    #: the strength is per second of playback (a followed track's velocity): run() converts it to
+    #: the simulation's seconds, so that a slow-motion shot is pushed by the same motion
+    per_playback_second: bool = False
 
 
 @dataclass

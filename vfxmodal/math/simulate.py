@@ -111,6 +111,7 @@ def run(
     frames: list[int],
     h: float,
     masses: np.ndarray | None = None,
+    time_scale: float = 1.0,
 ) -> Trajectory:
     """Simulate the modes under the sources over consecutive shot frames.
 
@@ -126,6 +127,9 @@ def run(
     h : float
         Simulated seconds per frame (time scale / playback fps).
     masses : ndarray, shape (K,), optional
+    time_scale : float
+        Simulated seconds per second of playback: strengths given per playback second (a followed
+        track's velocity) are divided by it, so every quantity is in simulated seconds.
     """
     k = len(frequencies)
     masses = np.ones(k) if masses is None else np.asarray(masses, float)
@@ -144,6 +148,8 @@ def run(
                 continue
             c = shape_at(np.asarray(src.point(frame), float)) @ (d / norm)  # dᵀφᵢ(p), complex (K,)
             s = float(src.strength(frame))
+            if src.per_playback_second:
+                s /= time_scale
             if src.kind == "force":
                 if (not src.at or frame >= src.at[0]) and (src.release is None or frame < src.release):
                     if src.units == "px":  # the static deflection along d at p: Σ cᵢ² / (mᵢ ωᵢ²) per unit force
