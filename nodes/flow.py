@@ -52,14 +52,11 @@ class Flow(NodeType):
         if count < MIN_FRAMES:
             chk.problem("frames", f"{count} frames; modal analysis needs at least {MIN_FRAMES}")
         if chk.params["mask"]:
-            import cv2
+            from vfxmodal.io.mask import matte_problem
 
-            m = cv2.imread(chk.params["mask"], cv2.IMREAD_GRAYSCALE)
-            if m is None:
-                chk.problem("mask", f"{chk.params['mask']}: cannot read this image")
-            elif (m.shape[1], m.shape[0]) != tuple(facts["size"]):
-                w, h = facts["size"]
-                chk.problem("mask", f"{chk.params['mask']} is {m.shape[1]}x{m.shape[0]}, the plate is {w}x{h}")
+            problem = matte_problem(chk.params["mask"], facts["size"])
+            if problem:
+                chk.problem("mask", problem)
 
     def compute(self, ctx):
         return FlowSpec(

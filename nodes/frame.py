@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import cv2
-import numpy as np
-
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import Image
+from vfxmodal.io.mask import matte_problem, read_matte
 
 
 class Frame(NodeType):
@@ -16,7 +14,7 @@ class Frame(NodeType):
     inputs = {"plate": Input("clip", "the plate")}
     params = {
         "hold": Param("int", None, "plate frame to hold (default: follow the shot)"),
-        "matte": Param("path", None, "PNG the size of the plate; white = alpha 1"),
+        "matte": Param("path", None, "PNG or EXR the size of the plate (its alpha, else grey): alpha"),
     }
     output = "image"
     per_frame = True
@@ -37,19 +35,17 @@ class Frame(NodeType):
         hold = ctx.value("hold")
         rgba = clip.rgba(hold if hold is not None else ctx.frame - clip.offset)
         if ctx.value("matte"):
-            matte = cv2.imread(ctx.value("matte"), cv2.IMREAD_GRAYSCALE)
+            matte = read_matte(ctx.value("matte"))
             if matte is None or matte.shape != rgba.shape[:2]:
                 raise ParameterError(f"matte: {ctx.value('matte')} is missing or not the plate's size")
-            rgba = rgba * (matte.astype(np.float32) / 255)[:, :, None]
+            rgba = rgba * matte[:, :, None]
         return Image(rgba)
 
 
 def _check_matte(chk, name: str, size: tuple[int, int]) -> None:
-    img = cv2.imread(chk.params[name], cv2.IMREAD_GRAYSCALE)
-    if img is None:
-        chk.problem(name, f"{chk.params[name]}: cannot read this image")
-    elif (img.shape[1], img.shape[0]) != tuple(size):
-        chk.problem(name, f"{chk.params[name]} is {img.shape[1]}x{img.shape[0]}, the plate is {size[0]}x{size[1]}")
+    problem = matte_problem(chk.params[name], size)
+    if problem:
+        chk.problem(name, problem)
 
 
 NODE = Frame

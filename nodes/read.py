@@ -6,6 +6,12 @@ from vfxmodal.graph import NodeType, Param
 from vfxmodal.graph.kinds import Clip
 
 
+def _colorspace(name: str) -> str | None:
+    from vfxmodal.io.colorspace import check
+
+    return check(name)
+
+
 class Read(NodeType):
     op = "read"
     doc = "A plate: video (mp4/mov/avi), image sequence (plate.####.png) or EXR sequence."
@@ -16,11 +22,12 @@ class Read(NodeType):
             "int", 0, "shot frame f shows plate frame f − offset (a video's first frame is 1)", units="frames"
         ),
         "colorspace": Param(
-            "choice",
+            "str",
             "auto",
-            "encoding of the plate's colour: auto (EXR as stored, scene-linear; video, PNG, TIFF decoded "
-            "from sRGB), or srgb / linear to say so",
-            choices=("auto", "srgb", "linear"),
+            "the plate's colour space: auto (EXR as stored, scene-linear; video, PNG, TIFF decoded from sRGB), "
+            "srgb, linear (Rec.709), or any OCIO colour space ($OCIO, else OCIO's studio config): "
+            "'sRGB - Texture', 'ACEScg', 'ARRI LogC4', ...",
+            check=_colorspace,
         ),
     }
     output = "clip"

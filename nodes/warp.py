@@ -66,6 +66,12 @@ class Warp(NodeType):
             chk.problem(
                 "rest_frame", f"frame {rest} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}"
             )
+        if plate and chk.params["matte"]:
+            from vfxmodal.io.mask import matte_problem
+
+            problem = matte_problem(chk.params["matte"], plate["size"])
+            if problem:
+                chk.problem("matte", problem)
 
     def compute(self, ctx):
         clip = ctx.input("image")

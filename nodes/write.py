@@ -4,13 +4,22 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from vfxmodal import __version__
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import WriteJob
+from vfxmodal.io.colorspace import label
 from vfxmodal.io.exr import COMPRESSIONS, exr_channels, timecode
 from vfxmodal.io.plate import rational_fps
 from vfxmodal.io.sequence import frame_path
+
+
+def _colorspace(name: str) -> str | None:
+    from vfxmodal.io.colorspace import check
+
+    return None if name == "auto" else check(name) if name else "expected a colour space name"
 
 
 class Write(NodeType):
@@ -29,6 +38,13 @@ class Write(NodeType):
             choices=("half", "float"),
         ),
         "compression": Param("choice", "zip", "EXR compression (lossless by default)", choices=COMPRESSIONS),
+        "colorspace": Param(
+            "str",
+            "linear",
+            "colour space of R, G, B: linear (the working space, scene-linear Rec.709, written as it is), srgb, "
+            "or any OCIO colour space ('ACEScg', ...); recorded in the header (oiio:ColorSpace)",
+            check=_colorspace,
+        ),
     }
     output = "write"
     per_frame = True
@@ -66,8 +82,22 @@ class Write(NodeType):
             "vfxmodal/node": ctx.name,
             "vfxmodal/frame": int(ctx.frame),
         }
-        chans = exr_channels(img.rgba, img.layers, half=ctx.value("pixel") == "half")
+        space = ctx.value("colorspace")
+        header["oiio:ColorSpace"] = label(space)
+        chans = exr_channels(to_space(img.rgba, space), img.layers, half=ctx.value("pixel") == "half")
         return WriteJob(os.fspath(path), chans, header, ctx.value("compression"))
+
+
+def to_space(rgba: np.ndarray, space: str) -> np.ndarray:
+    """Premultiplied working-space RGBA in colour space ``space`` (converted unpremultiplied)."""
+    from vfxmodal.io.colorspace import from_working
+
+    if space in ("linear", "auto"):
+        return rgba
+    alpha = rgba[..., 3:4]
+    safe = np.where(alpha > 0, alpha, 1).astype(np.float32)
+    rgb = from_working(np.ascontiguousarray(rgba[..., :3] / safe), space) * np.where(alpha > 0, alpha, 0)
+    return np.concatenate([rgb, alpha], axis=2).astype(np.float32)
 
 
 NODE = Write

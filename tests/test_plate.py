@@ -77,3 +77,22 @@ def test_sequence_with_a_gap_or_a_mismatched_frame(small, tmp_path):
     cv2.imwrite(str(tmp_path / "gap.0003.png"), np.zeros((10, 10, 3), np.uint8))
     with pytest.raises(PlateError, match=r"gap\.0003\.png: frame 3 is 10x10"):
         list(Plate(tmp_path / "gap.####.png", fps=24).iter_luma())
+
+
+def test_a_mask_can_be_a_png_alpha_or_an_exr(tmp_path):
+    """A matte written from Nuke: PNG with the roto in alpha, or EXR with it in A."""
+    import OpenEXR
+
+    from vfxmodal.io.mask import read_mask
+
+    scene = bar_scene(width=64, height=48, frames=2)
+    plate = Plate(write_sequence(tmp_path / "p", scene), fps=60)
+    m = np.zeros((48, 64), np.float32)
+    m[10:30, 5:50] = 1.0
+    rgba = np.zeros((48, 64, 4), np.uint8)
+    rgba[..., 3] = (m * 255).astype(np.uint8)  # black colour, the matte in alpha
+    cv2.imwrite(str(tmp_path / "alpha.png"), rgba)
+    OpenEXR.File({}, {"R": m * 0, "G": m * 0, "B": m * 0, "A": m}).write(str(tmp_path / "m.exr"))
+    OpenEXR.File({}, {"Y": m}).write(str(tmp_path / "y.exr"))
+    for name in ("alpha.png", "m.exr", "y.exr"):
+        assert np.array_equal(read_mask(tmp_path / name, plate), m), name

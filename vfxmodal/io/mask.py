@@ -11,14 +11,59 @@ from vfxmodal.errors import MaskError
 from vfxmodal.io.plate import Plate
 
 
+def _read_exr_matte(path: str) -> np.ndarray | None:
+    """An EXR matte as float32 (H, W): its A channel, else the mean of R, G, B, else its one channel."""
+    import OpenEXR
+
+    try:
+        ch = OpenEXR.File(path, separate_channels=True).channels()
+    except Exception:  # not an EXR, or unreadable: reported by the caller
+        return None
+    if "A" in ch:
+        return ch["A"].pixels.astype(np.float32)
+    if all(c in ch for c in "RGB"):
+        return np.mean([ch[c].pixels.astype(np.float32) for c in "RGB"], axis=0)
+    if len(ch) == 1:
+        return next(iter(ch.values())).pixels.astype(np.float32)
+    return None
+
+
+def read_matte(path: str | os.PathLike) -> np.ndarray | None:
+    """A matte image as float32 (H, W) in [0, 1]: its alpha if it has one, else its grey level.
+
+    PNG/TIFF/JPEG (8 or 16 bit) through OpenCV, EXR through OpenEXR (A, else the mean of R, G, B, else
+    its one channel). None when the file cannot be read.
+    """
+    path = os.fspath(path)
+    if path.lower().endswith(".exr"):
+        return _read_exr_matte(path)
+    img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    if img is None:
+        return None
+    if img.ndim == 3:
+        img = img[:, :, 3] if img.shape[2] == 4 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    scale = 65535.0 if img.dtype == np.uint16 else 255.0 if img.dtype == np.uint8 else 1.0
+    return img.astype(np.float32) / np.float32(scale)
+
+
+def matte_problem(path: str | os.PathLike, size: tuple[int, int]) -> str | None:
+    """What is wrong with a matte for a plate of ``size`` (width, height), or None (for validation)."""
+    m = read_matte(path)
+    if m is None:
+        return f"{path}: cannot read this image"
+    if (m.shape[1], m.shape[0]) != tuple(size):
+        return f"{path} is {m.shape[1]}x{m.shape[0]}, the plate is {size[0]}x{size[1]}"
+    return None
+
+
 def read_mask(path: str | os.PathLike, plate: Plate) -> np.ndarray:
     """Read a mask and bring it to the plate's working grid (ROI and downscale applied).
 
     Parameters
     ----------
     path : str
-        Image the size of the source plate; white (or any value above half) marks the object.
-        An alpha channel, if present, is used instead of the colour.
+        Image the size of the source plate (PNG, TIFF, ... or EXR); white marks the object. An
+        alpha channel, if present, is used instead of the colour.
     plate : Plate
         The plate the mask belongs to.
 
@@ -28,13 +73,9 @@ def read_mask(path: str | os.PathLike, plate: Plate) -> np.ndarray:
         Object weight in [0, 1] (area-averaged when downscaled).
     """
     path = os.fspath(path)
-    img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
-    if img is None:
+    m = read_matte(path)
+    if m is None:
         raise MaskError(f"{path}: cannot read the mask image" + ("" if os.path.exists(path) else " (no such file)"))
-    if img.ndim == 3:
-        img = img[:, :, 3] if img.shape[2] == 4 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-    scale = 65535.0 if img.dtype == np.uint16 else 255.0 if img.dtype == np.uint8 else 1.0
-    m = img.astype(np.float32) / np.float32(scale)
     if m.shape != (plate.source_height, plate.source_width):
         raise MaskError(
             f"{path}: the mask is {m.shape[1]}x{m.shape[0]}, but the plate {plate.path} is "

@@ -23,7 +23,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError, PlateError
 from vfxmodal.io.sequence import as_pattern, files_on_disk, is_pattern
-from vfxmodal.math.colour import linear_to_srgb, srgb_to_linear
+from vfxmodal.math.colour import linear_to_srgb
 
 log = logging.getLogger("vfxmodal")
 
@@ -316,14 +316,16 @@ class Plate:
     def read_linear_rgb(self, number: int | None = None, colorspace: str = "auto") -> np.ndarray:
         """One frame as scene-linear float32 RGB, shape (height, width, 3), for compositing.
 
-        An EXR's values are returned as stored (negatives and values above 1 kept) unless
-        ``colorspace`` says ``srgb``; other files are decoded from sRGB unless it says ``linear``.
+        ``colorspace`` is the file's (see :mod:`vfxmodal.io.colorspace`): ``auto`` keeps an EXR's
+        values as stored (negatives and values above 1 too) and decodes other files from sRGB;
+        ``srgb``, ``linear`` or any OCIO colour space say so.
         """
-        if colorspace not in ("auto", "srgb", "linear"):
-            raise ParameterError(f"colorspace: expected auto, srgb or linear, got {colorspace!r}")
-        rgb = self._read_rgb(number, linear=True)
-        encoded = colorspace == "srgb" or (colorspace == "auto" and not self.is_exr)
-        return srgb_to_linear(rgb) if encoded else rgb
+        from vfxmodal.io.colorspace import check, to_working
+
+        problem = check(colorspace)
+        if problem:
+            raise ParameterError(f"colorspace: {problem}")
+        return to_working(self._read_rgb(number, linear=True), colorspace, exr=self.is_exr)
 
     def _read_rgb(self, number: int | None, linear: bool) -> np.ndarray:
         number = self.first_frame if number is None else number
