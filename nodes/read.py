@@ -42,6 +42,21 @@ class Read(NodeType):
             chk.problem("path", str(exc).removeprefix(f"{p['path']}: "))
             return {}
 
+    def check(self, chk):
+        p = chk.params
+        if p["colorspace"] != "auto":
+            return
+        try:
+            said = Clip(p["path"], p["fps"], p["offset"], p["colorspace"]).plate().video_colour
+        except Exception:  # unreadable plates are reported by facts
+            return
+        if said:
+            chk.warn(
+                "colorspace",
+                f"the video says it is {said}; auto decodes it as sRGB: name its colour space, e.g. "
+                "'Rec.2100-HLG - Display' or 'Rec.2100-PQ - Display'",
+            )
+
     def compute(self, ctx):
         clip = Clip(ctx.value("path"), ctx.value("fps"), ctx.value("offset"), ctx.value("colorspace"))
         clip.plate()  # open once here so a bad plate is reported by this node

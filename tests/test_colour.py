@@ -95,3 +95,26 @@ def test_a_23976_shot_writes_24000_over_1001(exr_plate, tmp_path):
     _, hdr = _run(tmp_path, folder / "p.####.exr", "auto", "linear", fps=23.976)
     fps = hdr["framesPerSecond"]
     assert (fps.numerator, fps.denominator) == (24000, 1001)
+
+
+def test_an_hlg_video_read_as_auto_is_warned_about(tmp_path, caplog):
+    """iPhone HDR video is HLG Rec.2020: validation says so instead of decoding it as sRGB in silence."""
+    import logging
+
+    import av
+
+    path = tmp_path / "hlg.mp4"
+    with av.open(str(path), "w") as out:
+        s = out.add_stream("libx264", rate=30)
+        s.width, s.height, s.pix_fmt = 64, 48, "yuv420p"
+        s.codec_context.color_trc, s.codec_context.color_primaries = 18, 9
+        for _ in range(3):
+            for pk in s.encode(av.VideoFrame.from_ndarray(np.zeros((48, 64, 3), np.uint8), format="rgb24")):
+                out.mux(pk)
+        for pk in s.encode():
+            out.mux(pk)
+    shot = tmp_path / "v.yaml"
+    shot.write_text(SHOT.format(plate=path, cin="auto", cout="linear", out=tmp_path / "o.####.exr", fps=30))
+    caplog.set_level(logging.WARNING, "vfxmodal")
+    load_shot(shot)
+    assert "HLG (ARIB STD-B67), Rec.2020" in caplog.text and "plate.colorspace" in caplog.text

@@ -29,7 +29,8 @@ def test_a_rendered_shot_becomes_a_movie_with_its_force_arrows(staged, capsys):
     # the impulse at 1002 shows an arrow from (240, 135) downwards for 6 frames, then none
     near = (slice(130, 185), slice(225, 255))
     assert _red(movie[1][near]).sum() > 40 and _red(movie[6][near]).sum() > 40
-    assert _red(movie[0][near]).sum() <= 3 and _red(movie[8][near]).sum() <= 3  # the noise plate's own red
+    # no arrow: only the noise plate's own red (measured 0-5: the live plate's frames differ)
+    assert _red(movie[0][near]).sum() <= 10 and _red(movie[8][near]).sum() <= 10
     # the picture is the render (compared blurred: the staged plate is per-pixel noise, which H.264
     # at its default quality smooths away): mean 8-bit error measured 1.4-1.9
     still = read_display(str(staged / "out" / "t.1010.exr"))

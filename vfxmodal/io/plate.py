@@ -115,6 +115,8 @@ class Plate:
         self.downscale = float(downscale)
         self.roi = Roi.parse(roi) if isinstance(roi, str | list | tuple) else roi
         ext = os.path.splitext(self.path)[1].lower()
+        #: what an HDR or wide-gamut video's stream says it is (None: SDR Rec.709, or a sequence)
+        self.video_colour: str | None = None
         if is_pattern(self.path) or ext in IMAGE_EXTENSIONS:
             self.kind = "sequence"
             self._open_sequence(ext)
@@ -158,6 +160,7 @@ class Plate:
             stream = self._reader._video_stream
             n = int(stream.frames or 0)
             w, h = int(stream.codec_context.width), int(stream.codec_context.height)
+            self.video_colour = _video_colour(stream.codec_context)
             rate = stream.average_rate or stream.guessed_rate
             first = self._reader.read(index=0, format="bgr24")
         except (OSError, av.FFmpegError, ValueError, IndexError, StopIteration) as exc:
@@ -347,6 +350,18 @@ class Plate:
             f"{self.path}: {self.frames} frames {self.frame_numbers[0]}-{self.frame_numbers[-1]}, "
             f"{self.width}x{self.height}{extra}, {self.fps:g} fps ({self.fps_source})"
         )
+
+
+#: ITU-T H.273 codes a video stream may carry, and what they mean for its decoding
+_TRANSFER = {16: "PQ (SMPTE ST 2084)", 18: "HLG (ARIB STD-B67)"}
+_PRIMARIES = {9: "Rec.2020"}
+
+
+def _video_colour(cc) -> str | None:
+    """What an HDR / wide-gamut video says it is ("HLG (ARIB STD-B67), Rec.2020"), None for SDR Rec.709."""
+    said = [_TRANSFER.get(getattr(cc, "color_trc", None)), _PRIMARIES.get(getattr(cc, "color_primaries", None))]
+    said = [s for s in said if s]
+    return ", ".join(said) or None
 
 
 def _read_exr(fname: str) -> np.ndarray:
