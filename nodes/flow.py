@@ -19,15 +19,16 @@ class Flow(NodeType):
         "sigma": Param(
             "float", DEFAULT_SIGMA, "filter σ as a fraction of the larger frame side (0 = off)", min=0, max=0.5
         ),
-        "frames": Param("str", None, "plate frames to analyse, e.g. 1-1000 (default: all)"),
+        "plate_frames": Param("str", None, "plate frames to analyse, e.g. 1-1000 (default: all)"),
         "mask": Param("path", None, "PNG the size of the plate, white on the object"),
         "levels": Param("int", None, "pyramid scales (phase; default: up to 4)", min=1, max=8),
     }
+    renamed = {"frames": "plate_frames"}
     output = "flow"
 
     def facts(self, chk):
         plate = chk.facts("plate")
-        rng = chk.params["frames"]
+        rng = chk.params["plate_frames"]
         if rng and plate:
             from vfxmodal.errors import VfxmodalError
             from vfxmodal.io.plate import parse_frame_range
@@ -35,11 +36,11 @@ class Flow(NodeType):
             try:
                 first, last = parse_frame_range(rng)
             except VfxmodalError as exc:
-                chk.problem("frames", str(exc).removeprefix("frames: "))
+                chk.problem("plate_frames", str(exc).removeprefix("frames: "))
                 return {}
             lo, hi = plate["frames"]
             if first < lo or last > hi:
-                chk.problem("frames", f"{first}-{last} is outside the plate's frames {lo}-{hi}")
+                chk.problem("plate_frames", f"{first}-{last} is outside the plate's frames {lo}-{hi}")
                 return {}
             return {**plate, "frames": (first, last)}
         return plate
@@ -50,7 +51,7 @@ class Flow(NodeType):
             return
         count = facts["frames"][1] - facts["frames"][0] + 1
         if count < MIN_FRAMES:
-            chk.problem("frames", f"{count} frames; modal analysis needs at least {MIN_FRAMES}")
+            chk.problem("plate_frames", f"{count} frames; modal analysis needs at least {MIN_FRAMES}")
         if chk.params["mask"]:
             from vfxmodal.io.mask import matte_problem
 
@@ -63,7 +64,7 @@ class Flow(NodeType):
             ctx.input("plate"),
             ctx.value("method"),
             ctx.value("sigma"),
-            ctx.value("frames"),
+            ctx.value("plate_frames"),
             ctx.value("mask"),
             ctx.value("levels"),
         )

@@ -13,26 +13,30 @@ class Frame(NodeType):
     doc = "The plate at the shot frame (frame − offset) or a held frame, as an image; a matte PNG sets its alpha."
     inputs = {"plate": Input("clip", "the plate")}
     params = {
-        "hold": Param("int", None, "plate frame to hold (default: follow the shot)"),
+        "hold_plate_frame": Param("int", None, "plate frame to hold (default: follow the shot)"),
         "matte": Param("path", None, "PNG or EXR the size of the plate (its alpha, else grey): alpha"),
     }
+    renamed = {"hold": "hold_plate_frame"}
     output = "image"
     per_frame = True
 
     def check(self, chk):
         plate = chk.facts("plate")
-        hold = chk.params["hold"]
+        hold = chk.params["hold_plate_frame"]
         if plate and hold is not None and not plate["frames"][0] <= hold <= plate["frames"][1]:
-            chk.problem("hold", f"frame {hold} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}")
+            chk.problem(
+                "hold_plate_frame",
+                f"frame {hold} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}",
+            )
         if plate and chk.params["matte"]:
             _check_matte(chk, "matte", plate["size"])
 
     def reads_frame(self, params: dict, frame: int) -> int | None:
-        return params["hold"] if params["hold"] is not None else frame
+        return params["hold_plate_frame"] if params["hold_plate_frame"] is not None else frame
 
     def compute(self, ctx):
         clip = ctx.input("plate")
-        hold = ctx.value("hold")
+        hold = ctx.value("hold_plate_frame")
         rgba = clip.rgba(hold if hold is not None else ctx.frame - clip.offset)
         if ctx.value("matte"):
             matte = read_matte(ctx.value("matte"))

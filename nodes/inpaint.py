@@ -18,8 +18,9 @@ class Inpaint(NodeType):
     params = {
         "method": Param("choice", "telea", "telea, ns (Navier–Stokes) or clean", choices=("telea", "ns", "clean")),
         "radius": Param("float", 3.0, "inpainting neighbourhood", units="px", min=0, above=True, max=100),
-        "clean_frame": Param("int", None, "plate frame of the clean plate (default: the shot frame − offset)"),
+        "clean_plate_frame": Param("int", None, "plate frame of the clean plate (default: the shot frame − offset)"),
     }
+    renamed = {"clean_frame": "clean_plate_frame"}
     output = "image"
     per_frame = True
 
@@ -29,10 +30,10 @@ class Inpaint(NodeType):
             chk.problem("method", "method clean needs the clean input connected")
         if clean and chk.params["method"] != "clean":
             chk.problem("method", f"a clean input is connected but method is {chk.params['method']} (use clean)")
-        frame, plate = chk.params["clean_frame"], chk.facts("clean")
+        frame, plate = chk.params["clean_plate_frame"], chk.facts("clean")
         if plate and frame is not None and not plate["frames"][0] <= frame <= plate["frames"][1]:
             chk.problem(
-                "clean_frame",
+                "clean_plate_frame",
                 f"frame {frame} is outside the clean plate's frames {plate['frames'][0]}-{plate['frames'][1]}",
             )
 
@@ -45,7 +46,7 @@ class Inpaint(NodeType):
             clip = ctx.input("clean")
             if clip is None:
                 raise ParameterError("method clean needs the clean input connected")
-            frame = ctx.value("clean_frame")
+            frame = ctx.value("clean_plate_frame")
             clean = clip.rgba(frame if frame is not None else ctx.frame - clip.offset)
         filled = inpaint(img.rgba, img.layers["holes.A"] > 0.5, ctx.value("method"), ctx.value("radius"), clean)
         return Image(filled, dict(img.layers))

@@ -45,7 +45,7 @@ class Warp(NodeType):
         "state": Input("state", "the simulation"),
     }
     params = {
-        "rest_frame": Param(
+        "rest_plate_frame": Param(
             "int", None, "plate frame of the rest state (default: the first frame the modes were measured on)"
         ),
         "gain": Param("float", 1.0, "scales the displacement", keyframe=True),
@@ -57,14 +57,16 @@ class Warp(NodeType):
         ),
         "matte": Param("path", None, "the object's matte at rest (PNG/EXR alpha; default: where the modes move)"),
     }
+    renamed = {"rest_frame": "rest_plate_frame"}
     output = "image"
     per_frame = True
 
     def check(self, chk):
-        plate, rest = chk.facts("image"), chk.params["rest_frame"]
+        plate, rest = chk.facts("image"), chk.params["rest_plate_frame"]
         if plate and rest is not None and not plate["frames"][0] <= rest <= plate["frames"][1]:
             chk.problem(
-                "rest_frame", f"frame {rest} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}"
+                "rest_plate_frame",
+                f"frame {rest} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}",
             )
         if plate and chk.params["matte"]:
             from vfxmodal.io.mask import matte_problem
@@ -76,7 +78,7 @@ class Warp(NodeType):
     def compute(self, ctx):
         clip = ctx.input("image")
         modes = ctx.input("modes")
-        rest_frame = ctx.value("rest_frame")
+        rest_frame = ctx.value("rest_plate_frame")
         if rest_frame is None:
             rest_frame = reference_frame(modes, clip.plate())
         rest = ctx.memo(("rest", ctx.input_hash("image"), rest_frame), lambda: clip.rgba(rest_frame))

@@ -15,7 +15,7 @@ nodes:
   flow:
     op: flow
     inputs: {plate: plate}
-    params: {method: phase, frames: 1-1000}
+    params: {method: phase, plate_frames: 1-1000}
   bank:
     op: mode_bank
     inputs: {flow: flow}

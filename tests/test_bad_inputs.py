@@ -133,13 +133,13 @@ SHOTS = [
     ),
     (
         "hold",
-        GOOD + "  f: {op: frame, inputs: {plate: plate}, params: {hold: 999}}\n",
-        "f.hold: frame 999 is outside the plate's frames 1001-1010",
+        GOOD + "  f: {op: frame, inputs: {plate: plate}, params: {hold_plate_frame: 999}}\n",
+        "f.hold_plate_frame: frame 999 is outside the plate's frames 1001-1010",
     ),
     (
         "rest",
-        edit("state: sim}", "state: sim}\n    params: {rest_frame: 5000}"),
-        "warp.rest_frame: frame 5000 is outside the plate's",
+        edit("state: sim}", "state: sim}\n    params: {rest_plate_frame: 5000}"),
+        "warp.rest_plate_frame: frame 5000 is outside the plate's",
     ),
     (
         "matte",
@@ -191,12 +191,15 @@ SHOTS = [
     (
         "short",
         GOOD + ANALYSIS.replace("{PICK}", "{}").replace("plate: long", "plate: plate"),
-        "flow.frames: 10 frames; modal analysis needs at least 16",
+        "flow.plate_frames: 10 frames; modal analysis needs at least 16",
     ),
     (
         "flow-range",
-        GOOD + ANALYSIS.replace("{PICK}", "{}").replace("{plate: long}}", "{plate: long}, params: {frames: 900-1005}}"),
-        "flow.frames: 900-1005 is outside the plate's frames 1001-1030",
+        GOOD
+        + ANALYSIS.replace("{PICK}", "{}").replace(
+            "{plate: long}}", "{plate: long}, params: {plate_frames: 900-1005}}"
+        ),
+        "flow.plate_frames: 900-1005 is outside the plate's frames 1001-1030",
     ),
     (
         "sigma",

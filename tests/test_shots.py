@@ -74,3 +74,21 @@ def test_a_shot_in_nuke_coordinates_is_the_same_shot_in_image_coordinates(staged
     (staged / "bad.yaml").write_text("coordinates: maya\n" + GOOD)
     with pytest.raises(ShotError, match="coordinates: expected image or nuke, got 'maya'"):
         load_shot(staged / "bad.yaml")
+
+
+def test_a_renamed_parameter_still_reads_with_a_warning(staged, caplog):
+    """Plate frames are named as such (rest_plate_frame, ...); shots written before still load."""
+    import logging
+
+    caplog.set_level(logging.WARNING, "vfxmodal")
+    old = GOOD.replace("state: sim}", "state: sim}\n    params: {rest_frame: 1003}")
+    (staged / "old.yaml").write_text(old)
+    graph = load_shot(staged / "old.yaml")
+    assert graph.nodes["warp"].params["rest_plate_frame"] == 1003
+    assert "rest_frame is now called rest_plate_frame" in caplog.text
+    new = old.replace("rest_frame: 1003", "rest_plate_frame: 1003")
+    (staged / "new.yaml").write_text(new)
+    assert load_shot(staged / "new.yaml").hash("warp", 1001) == graph.hash("warp", 1001)
+    (staged / "both.yaml").write_text(old.replace("rest_frame: 1003", "rest_frame: 1003, rest_plate_frame: 1004"))
+    with pytest.raises(ShotError, match="warp.rest_frame: renamed rest_plate_frame; give rest_plate_frame only"):
+        load_shot(staged / "both.yaml")

@@ -15,9 +15,9 @@ def test_flow_passes_its_settings_on(bar):
 
 def test_flow_refuses_what_cannot_be_analysed(staged):
     clip = Clip(str(staged / "plate.####.png"), 60, 0, "srgb")
-    h = NodeHarness("flow", inputs={"plate": clip}, params={"frames": "1001-1100"})
-    assert h.problems() == ["node.frames: 1001-1100 is outside the plate's frames 1001-1010"]
+    h = NodeHarness("flow", inputs={"plate": clip}, params={"plate_frames": "1001-1100"})
+    assert h.problems() == ["node.plate_frames: 1001-1100 is outside the plate's frames 1001-1010"]
     h = NodeHarness("flow", inputs={"plate": clip})
-    assert h.problems() == ["node.frames: 10 frames; modal analysis needs at least 16"]
+    assert h.problems() == ["node.plate_frames: 10 frames; modal analysis needs at least 16"]
     with pytest.raises(ParameterError, match="sigma: expected <= 0.5"):
         NodeHarness("flow", inputs={"plate": clip}, params={"sigma": 3})

@@ -19,7 +19,9 @@ def test_hold_and_matte(staged):
     m[:, 240:] = 255
     cv2.imwrite(str(staged / "half.png"), m)
     clip = Clip(str(staged / "plate.####.png"), 60, 0, "linear")
-    h = NodeHarness("frame", inputs={"plate": clip}, params={"hold": 1007, "matte": "half.png"}, folder=staged)
+    h = NodeHarness(
+        "frame", inputs={"plate": clip}, params={"hold_plate_frame": 1007, "matte": "half.png"}, folder=staged
+    )
     a, b = h.evaluate(1001), h.evaluate(1009)
     assert np.array_equal(a.rgba, b.rgba)  # held
     assert (a.rgba[:, :240] == 0).all() and (a.rgba[:, 240:, 3] == 1).all()
@@ -28,5 +30,5 @@ def test_hold_and_matte(staged):
 
 def test_a_hold_outside_the_plate_is_refused(staged):
     clip = Clip(str(staged / "plate.####.png"), 60, 0, "linear")
-    problems = NodeHarness("frame", inputs={"plate": clip}, params={"hold": 2000}).problems()
-    assert problems == ["node.hold: frame 2000 is outside the plate's frames 1001-1010"]
+    problems = NodeHarness("frame", inputs={"plate": clip}, params={"hold_plate_frame": 2000}).problems()
+    assert problems == ["node.hold_plate_frame: frame 2000 is outside the plate's frames 1001-1010"]

@@ -190,7 +190,7 @@ def take_shot(sources: list[dict], frames: int, ctx: TakeContext, path: str | os
     nodes["warp"] = {
         "op": "warp",
         "inputs": {"image": "plate", "modes": "modes", "state": "sim"},
-        "params": {"rest_frame": ctx.rest_frame, "background": "rest"},  # what the page shows
+        "params": {"rest_plate_frame": ctx.rest_frame, "background": "rest"},  # what the page shows
     }
     nodes["fill"] = {"op": "inpaint", "inputs": {"image": "warp"}}
     nodes["out"] = {"op": "write", "inputs": {"image": "fill"}, "params": {"path": f"render/{name}/{name}.####.exr"}}

@@ -435,7 +435,7 @@ def _open_plate(source, fps, mask, frames, output, cache_dir) -> Session:
             "inputs": {"plate": "plate"},
             "params": {
                 **({"mask": os.path.abspath(mask)} if mask else {}),
-                **({"frames": frames} if frames else {}),
+                **({"plate_frames": frames} if frames else {}),
             },
         },
         "bank": {"op": "mode_bank", "inputs": {"flow": "flow"}},

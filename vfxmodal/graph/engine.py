@@ -68,6 +68,8 @@ class NodeType:
     doc: str = ""
     inputs: dict[str, Input] = {}
     params: dict[str, Param] = {}
+    #: parameters renamed since schema 1 (old name → new): the old name is still read, with a warning
+    renamed: dict[str, str] = {}
     output: str = ""
     #: whether the output depends on the frame (per-frame images) or is one value for the shot
     per_frame: bool = False

@@ -339,6 +339,13 @@ def coerce_params(ntype: NodeType, raw: dict, folder: Path) -> tuple[dict[str, A
     ``folder``, defaults filled in. Returns them and the problems as (parameter, message)."""
     params: dict[str, Any] = {}
     problems: list[tuple[str, str]] = []
+    for old, new in ntype.renamed.items():  # the upgrade path of shots written before a rename
+        if old in raw:
+            if new in raw:
+                problems.append((old, f"renamed {new}; give {new} only"))
+                continue
+            log.warning("%s: the parameter %s is now called %s (the old name still works)", ntype.op, old, new)
+            raw = {new if k == old else k: v for k, v in raw.items()}
     for key, value in raw.items():
         if key not in ntype.params:
             known = f"expected one of {', '.join(ntype.params)}" if ntype.params else f"{ntype.op} has none"
