@@ -143,6 +143,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--frames", help="frames to render, e.g. 1001-1050 (default: the shot's)")
     r.add_argument("--skip-existing", action="store_true", help="leave frames already written")
     shot_parser("validate", "check a shot file and report every problem")
+    shot_parser("prepare", "evaluate a shot's analysis (its shot-level nodes) into the cache, e.g. a farm's first step")
+    fm = shot_parser("farm", "write the shot as an Open Job Description job (analysis, then frame chunks)")
+    fm.add_argument("--chunk", type=_positive("--chunk", int), default=10, help="frames per render task (10)")
+    fm.add_argument("--frames", help="frames to render (default: the shot's)")
+    fm.add_argument("-o", "--output", required=True, help="job template to write (job.yaml)")
     shot_parser("info", "frames, outputs, node hashes and what is cached")
     sub.add_parser("nodes", help="every node type and its parameters", description="List every node type.")
 
@@ -315,6 +320,45 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_prepare(args: argparse.Namespace) -> int:
+    graph = _load(args)
+    names = graph.shot_level()
+    first = graph.shot.frames[0]
+    for name in names:
+        graph.evaluate(name, first)
+    cached = [n for n in names if graph.nodes[n].type.persist]
+    log.info("prepared %s: %s in %s", graph.shot.label, ", ".join(names) or "nothing shot-level", graph.cache_dir)
+    if not cached:
+        log.info("(no node of this shot is cached on disk: a render computes what it needs itself)")
+    return 0
+
+
+def cmd_farm(args: argparse.Namespace) -> int:
+    from vfxmodal.app.farm import job_template, write_job
+    from vfxmodal.graph.shot import parse_frames
+
+    graph = _load(args)
+    frames = graph.shot.frames
+    if args.frames:
+        try:
+            frames = parse_frames(args.frames)
+        except ParameterError as exc:
+            raise ParameterError(f"--frames: {exc}") from None
+        outside = [f for f in frames if f not in set(graph.shot.frames)]
+        if outside:
+            raise ParameterError(f"--frames: {outside[0]} is outside the shot's frames")
+    if not args.output.lower().endswith((".yaml", ".yml", ".json")):
+        raise ParameterError(f"-o: a job template is YAML or JSON; got {args.output!r}")
+    template = job_template(args.shot, graph.shot.name, frames, args.chunk, graph.cache_dir, args.output, sets=args.set)
+    write_job(args.output, template)
+    tasks = template["steps"][1]["parameterSpace"]["taskParameterDefinitions"][0]["range"]
+    log.info("wrote %s: Analysis, then %d render task(s) of up to %d frames", args.output, len(tasks), args.chunk)
+    for p in template["parameterDefinitions"]:
+        if p["type"] == "PATH" and "default" not in p:
+            log.info("%s lies outside the job's folder: give it when running, -p %s=PATH", p["name"], p["name"])
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     graph = _load(args)
     print(f"{args.shot}: valid: shot {graph.shot.name}, {len(graph.shot.frames)} frames, {len(graph.nodes)} nodes")
@@ -444,6 +488,8 @@ def main(argv: list[str] | None = None) -> int:
             "cache": cmd_cache,
             "preview": cmd_preview,
             "view": cmd_view,
+            "prepare": cmd_prepare,
+            "farm": cmd_farm,
         }
         return commands[args.command](args)
     except VfxmodalError as exc:
