@@ -9,6 +9,7 @@ line and status 3; ``--debug`` adds the traceback of either.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import os
@@ -111,6 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("-o", "--output", default="modes.exr", help="mode file to write (default modes.exr)")
     m.add_argument("--json", action="store_true", help="print a JSON summary of the modes on stdout")
     m.add_argument("--report", metavar="DIR", help="write spectrum.png, spectrum.csv and modes.png into DIR")
+    dist = m.add_mutually_exclusive_group()
+    dist.add_argument(
+        "--workers", type=_positive("--workers", int), help="compute the flow on a local Dask cluster of N processes"
+    )
+    dist.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="compute the flow on this Dask cluster")
 
     d = sub.add_parser(
         "demo",
@@ -215,7 +221,6 @@ def cmd_modes(args: argparse.Namespace) -> int:
     from vfxmodal.io.mask import read_mask
     from vfxmodal.io.modefile import write_modes
     from vfxmodal.io.plate import Plate
-    from vfxmodal.math.extract import extract_modes
     from vfxmodal.math.peaks import parse_frequency_list
 
     if args.freqs and (args.fmin is not None or args.fmax is not None):
@@ -225,18 +230,13 @@ def cmd_modes(args: argparse.Namespace) -> int:
     freqs = parse_frequency_list(args.freqs) if args.freqs else None
     plate = Plate(args.plate, fps=args.fps, frames=args.frames, roi=args.roi, downscale=args.downscale)
     mask = read_mask(args.mask, plate) if args.mask else None
-    analysis = extract_modes(
-        plate,
-        mask,
-        method=args.method,
-        sigma=args.sigma,
-        fmin=args.fmin,
-        fmax=args.fmax,
-        count=args.count,
-        freqs=freqs,
-        min_prominence_db=args.prominence,
-        min_separation=args.separation,
-    )
+    with contextlib.ExitStack() as stack:
+        chunks = None
+        if args.workers or args.scheduler:
+            from vfxmodal.distributed import dask_chunks, dask_client
+
+            chunks = dask_chunks(stack.enter_context(dask_client(args.scheduler, args.workers)))
+        analysis = _extract(plate, mask, args, freqs, chunks)
     write_modes(args.output, analysis.modeset)
     log.info("wrote %s (%d modes, %dx%d)", args.output, len(analysis.modeset.modes), *analysis.modeset.shape[::-1])
     if args.report:
@@ -247,6 +247,24 @@ def cmd_modes(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(analysis.summary(), indent=2))
     return 0
+
+
+def _extract(plate, mask, args: argparse.Namespace, freqs, chunks):
+    from vfxmodal.math.extract import extract_modes
+
+    return extract_modes(
+        plate,
+        mask,
+        method=args.method,
+        sigma=args.sigma,
+        fmin=args.fmin,
+        fmax=args.fmax,
+        count=args.count,
+        freqs=freqs,
+        min_prominence_db=args.prominence,
+        min_separation=args.separation,
+        chunks=chunks,
+    )
 
 
 def cmd_demo(args: argparse.Namespace) -> int:

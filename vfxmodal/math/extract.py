@@ -95,6 +95,48 @@ def _stream_fields(plate: Plate, flow, filt, label: str, timing: dict | None = N
         t0 = time.perf_counter()
 
 
+@dataclass(frozen=True)
+class FieldJob:
+    """What a worker needs to compute the filtered displacements of some frames of a plate by itself:
+    the plate's constructor arguments (it reads the frames from shared storage), the estimator's and
+    the filter's settings, and the grid the fields are kept on. Plain data: it pickles."""
+
+    path: str
+    fps: float
+    first: int
+    last: int
+    roi: str | None
+    downscale: float
+    method: str
+    sigma_px: float
+    flow_options: dict
+    mask: np.ndarray | None
+    grid: tuple[int, int]
+
+    def plate(self, frames: tuple[int, int] | None = None) -> Plate:
+        return Plate(
+            self.path, fps=self.fps, frames=frames or (self.first, self.last), roi=self.roi, downscale=self.downscale
+        )
+
+
+def field_chunk(job: FieldJob, start: int, stop: int) -> np.ndarray:
+    """Filtered displacements of plate frames ``start..stop`` (inclusive, frame numbers), float32
+    (n, 2, h·w) on ``job.grid``: exactly what the single-process pass computes for those frames
+    (the same reference frame, the plate's first, and the same filter)."""
+    flow, filt = _flow_and_filter(job.plate(), job.method, job.sigma_px, job.flow_options, job.mask)
+    part = job.plate((start, stop))
+    out = np.empty((part.frames, 2, job.grid[0] * job.grid[1]), np.float32)
+    for i, frame in enumerate(part.iter_luma()):
+        out[i] = _on_grid(filt.apply(flow.displacement(frame)), job.grid, filt.out_shape)
+    return out
+
+
+def _on_grid(f: np.ndarray, grid: tuple[int, int], shape_grid: tuple[int, int]) -> np.ndarray:
+    if tuple(grid) != tuple(shape_grid):
+        f = np.stack([cv2.resize(c, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) for c in f])
+    return f.reshape(2, -1)
+
+
 def compute_mode_bank(
     plate: Plate,
     mask: np.ndarray | None = None,
@@ -103,6 +145,7 @@ def compute_mode_bank(
     levels: int | None = None,
     scales: list[int] | None = None,
     memory_limit: float = DEFAULT_MEMORY_LIMIT,
+    chunks=None,
 ) -> ModeBank:
     """Pass one: displacement of every frame, filtered, and the power spectrum inside the mask.
 
@@ -120,6 +163,10 @@ def compute_mode_bank(
         Pyramid height and the levels combined in the phase solve (phase method only).
     memory_limit : float
         Largest in-memory displacement volume, bytes.
+    chunks : callable, optional
+        ``chunks(job, ranges)`` yields ``(start, fields)`` for frame ranges computed elsewhere (by
+        :func:`field_chunk`, e.g. on Dask workers: :mod:`vfxmodal.distributed`); the result is the
+        same as the single-process pass's, bit for bit.
     """
     if plate.frames < MIN_FRAMES:
         raise PlateError(f"{plate.path}: {plate.frames} frames; modal analysis needs at least {MIN_FRAMES}")
@@ -158,10 +205,28 @@ def compute_mode_bank(
     volume = np.empty((t, 2, grid[0] * grid[1]), np.float32)
     t_setup = time.perf_counter() - t_start
     timing: dict = {}
-    for i, f in _stream_fields(plate, flow, filt, f"{method} flow", timing):
-        if extra > 1:
-            f = np.stack([cv2.resize(c, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) for c in f])
-        volume[i] = f.reshape(2, -1)
+    if chunks is None:
+        for i, f in _stream_fields(plate, flow, filt, f"{method} flow", timing):
+            volume[i] = _on_grid(f, grid, shape_grid)
+    else:
+        first = plate.frame_numbers[0]
+        job = FieldJob(
+            plate.path,
+            plate.fps,
+            first,
+            plate.frame_numbers[-1],
+            str(plate.roi) if plate.roi else None,
+            plate.downscale,
+            method,
+            sigma_px,
+            flow_options,
+            mask if masked else None,
+            grid,
+        )
+        t0 = time.perf_counter()
+        for start, fields in chunks(job, frame_ranges(plate.frame_numbers)):
+            volume[start - first : start - first + len(fields)] = fields
+        timing["flow"] = time.perf_counter() - t0
     t_sp = time.perf_counter()
     confidence = cv2.resize(filt.confidence, (grid[1], grid[0]), interpolation=cv2.INTER_AREA)
     weights = (cv2.resize(mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) * confidence).reshape(-1)
@@ -190,6 +255,15 @@ def compute_mode_bank(
         flow_options,
         timings,
     )
+
+
+#: frames per distributed task: a few seconds of work, a few MB back
+CHUNK_FRAMES = 64
+
+
+def frame_ranges(numbers: list[int], size: int = CHUNK_FRAMES) -> list[tuple[int, int]]:
+    """Consecutive (start, stop) frame ranges of at most ``size`` frames."""
+    return [(numbers[i], numbers[min(i + size, len(numbers)) - 1]) for i in range(0, len(numbers), size)]
 
 
 def check_selection(
@@ -447,10 +521,11 @@ def extract_modes(
     levels: int | None = None,
     scales: list[int] | None = None,
     memory_limit: float = DEFAULT_MEMORY_LIMIT,
+    chunks=None,
 ) -> Analysis:
     """The whole analysis of a plate; see :func:`compute_mode_bank` and :func:`select_peaks`."""
     check_selection(plate.fps, fmin, fmax, count, freqs)
-    bank = compute_mode_bank(plate, mask, method, sigma, levels, scales, memory_limit)
+    bank = compute_mode_bank(plate, mask, method, sigma, levels, scales, memory_limit, chunks)
     try:
         peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
     except SelectionError as exc:
