@@ -87,7 +87,7 @@ class Warp(NodeType):
         matte_path = ctx.value("matte")
         matte = ctx.memo(
             ("matte", ctx.input_hash("modes"), matte_path, size),
-            lambda: _matte(matte_path, clip) if matte_path else support(modes, size),
+            lambda: _matte(matte_path, clip) if matte_path else support(basis.shapes),
         )
         state, frame = ctx.input("state"), ctx.frame
         gain = np.float32(ctx.value("gain"))

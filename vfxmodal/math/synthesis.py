@@ -245,10 +245,10 @@ def stmap(fwd: np.ndarray, holes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ((sx + 0.5) / w).astype(np.float32), (1 - (sy + 0.5) / h).astype(np.float32)
 
 
-def support(modeset: ModeSet, shape: tuple[int, int] | None = None) -> np.ndarray:
-    """Where the modes move anything, float32 (H, W) of 0 or 1: the object's matte when no other is given."""
-    basis_shapes = ModalBasis(modeset, shape).shapes if shape is not None else modeset.stacked()
-    energy = (np.abs(basis_shapes) ** 2).sum(axis=(0, 3))
+def support(shapes: np.ndarray) -> np.ndarray:
+    """Where modes (K, H, W, 2) move anything, float32 (H, W) of 0 or 1: the object's matte when no
+    other is given."""
+    energy = (np.abs(shapes) ** 2).sum(axis=(0, 3))
     top = float(energy.max(initial=0.0))
     return (energy > 1e-6 * top).astype(np.float32) if top > 0 else np.ones(energy.shape, np.float32)
 
