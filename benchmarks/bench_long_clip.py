@@ -1,6 +1,7 @@
 """A clip of the Ukulele's size, in bounded memory: ``python benchmarks/bench_long_clip.py [--workers 2]``.
 
-Writes a 12,418-frame 432×576 H.264 clip of a struck bar (1000 fps, modes at 80, 230 and 410 Hz),
+Writes a 12,418-frame 432×576 H.264 clip of a bar kicked at random (1000 fps, modes at 80, 230 and
+410 Hz),
 then runs ``vfxmodal modes`` on it as a user would (a separate process) and reports the wall time and
 the peak resident memory of the whole process tree (psutil, sampled every 0.2 s), single-process and,
 with ``--workers N``, on a local Dask cluster (the client and its workers together).
@@ -52,7 +53,9 @@ def main() -> None:
         clip = folder / "long.mp4"
         if not clip.exists():
             t = time.perf_counter()
-            scene = bar_scene(width=W, height=H, frames=FRAMES, fps=FPS, modes=MODES)
+            # kicked at random all along (a single tap would ring for 0.5 s of the 12.4 s and leave
+            # the rest still: the first run of this benchmark did that, and picked two codec lines)
+            scene = bar_scene(width=W, height=H, frames=FRAMES, fps=FPS, modes=MODES, excitation="kicks")
             write_video(clip, scene, "h264-crf20")
             print(
                 f"clip         {clip}: {FRAMES} frames {W}x{H} at {FPS:g} fps ({time.perf_counter() - t:.0f} s to make)"
@@ -69,6 +72,12 @@ def main() -> None:
         print(f"{'':16} {'wall':>8} {'peak RSS':>10}  status")
         for name, (wall, rss, rc) in rows:
             print(f"{name:16} {wall:7.0f}s {rss / 2**30:9.2f}G  {rc}")
+        from vfxmodal.io.modefile import read_modes
+
+        for name in ("m1.exr", "m2.exr"):
+            if (folder / name).exists():
+                found = ", ".join(f"{m.frequency:.2f}" for m in read_modes(folder / name).modes)
+                print(f"{name}: modes at {found} Hz (the bar's: {', '.join(f'{f:g}' for f, _, _ in MODES)})")
 
 
 if __name__ == "__main__":
