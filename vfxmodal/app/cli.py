@@ -362,7 +362,8 @@ def cmd_farm(args: argparse.Namespace) -> int:
             frames = parse_frames(args.frames)
         except ParameterError as exc:
             raise ParameterError(f"--frames: {exc}") from None
-        outside = [f for f in frames if f not in set(graph.shot.frames)]
+        known = set(graph.shot.frames)
+        outside = [f for f in frames if f not in known]
         if outside:
             raise ParameterError(f"--frames: {outside[0]} is outside the shot's frames")
     if not args.output.lower().endswith((".yaml", ".yml", ".json")):
