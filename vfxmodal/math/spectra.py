@@ -35,6 +35,16 @@ def frequency_axis(frames: int, fps: float) -> np.ndarray:
     return np.fft.rfftfreq(frames, d=1.0 / fps)
 
 
+#: bytes of one block of the volume transformed at a time; its FFT temporaries are a few times this
+BLOCK_BYTES = 64 * 2**20
+
+
+def block_pixels(frames: int, most: int) -> int:
+    """Pixels per block so that a (frames, 2, pixels) float32 block stays within BLOCK_BYTES: on a
+    12,418-frame clip the temporaries of a fixed 8192-pixel block were 1.6 GB."""
+    return max(16, min(most, BLOCK_BYTES // (frames * 2 * 4)))
+
+
 def power_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 8192) -> np.ndarray:
     """Mask-weighted mean power spectrum of a displacement volume.
 
@@ -53,6 +63,7 @@ def power_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 8192) -
         Σ_n w_n Σ_c |Φ_cn(f)|² / Σ_n w_n: the mean squared amplitude in px² at each frequency.
     """
     t = volume.shape[0]
+    chunk = block_pixels(t, chunk)
     win = window(t).astype(np.float32)[:, None, None]
     scale = (2.0 / float(win.sum())) ** 2
     idx = np.flatnonzero(weights > 0)
@@ -228,6 +239,7 @@ def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 409
     """
     t, _, n = volume.shape
     f = t // 2 + 1
+    chunk = block_pixels(t, chunk)
     tapers = scipy.signal.windows.dpss(t, TAPER_NW, TAPER_COUNT).astype(np.float32)
     edges = _floor_blocks(t)
     idx = np.flatnonzero(weights > 0)
