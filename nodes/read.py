@@ -4,12 +4,7 @@ from __future__ import annotations
 
 from vfxmodal.graph import NodeType, Param
 from vfxmodal.graph.kinds import Clip
-
-
-def _colorspace(name: str) -> str | None:
-    from vfxmodal.io.colorspace import check
-
-    return check(name)
+from vfxmodal.io import colorspace
 
 
 class Read(NodeType):
@@ -27,7 +22,7 @@ class Read(NodeType):
             "the plate's colour space: auto (EXR as stored, scene-linear; video, PNG, TIFF decoded from sRGB), "
             "srgb, linear (Rec.709), or any OCIO colour space ($OCIO, else OCIO's studio config): "
             "'sRGB - Texture', 'ACEScg', 'ARRI LogC4', ...",
-            check=_colorspace,
+            check=colorspace.check,
         ),
     }
     output = "clip"

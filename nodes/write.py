@@ -10,16 +10,11 @@ from vfxmodal import __version__
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import WriteJob
+from vfxmodal.io import colorspace
 from vfxmodal.io.colorspace import label
 from vfxmodal.io.exr import COMPRESSIONS, exr_channels, timecode
 from vfxmodal.io.plate import rational_fps
 from vfxmodal.io.sequence import frame_path
-
-
-def _colorspace(name: str) -> str | None:
-    from vfxmodal.io.colorspace import check
-
-    return None if name == "auto" else check(name) if name else "expected a colour space name"
 
 
 class Write(NodeType):
@@ -43,7 +38,7 @@ class Write(NodeType):
             "linear",
             "colour space of R, G, B: linear (the working space, scene-linear Rec.709, written as it is), srgb, "
             "or any OCIO colour space ('ACEScg', ...); recorded in the header (oiio:ColorSpace)",
-            check=_colorspace,
+            check=colorspace.check,
         ),
     }
     output = "write"

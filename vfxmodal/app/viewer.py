@@ -168,9 +168,11 @@ class Session:
         """Pixels of the object, bool (H, W): the mask, or where any mode moves."""
         if self.mask is not None:
             return self.mask > 0  # every pixel a shape moves (shapes are shape × mask)
-        energy = sum((np.abs(c.mode.shape) ** 2).sum(axis=2) for c in self.candidates.values())
-        top = float(np.max(energy)) if np.size(energy) else 0.0
-        return energy > 1e-6 * top if top > 0 else np.ones(self.rest.shape[:2], bool)
+        from vfxmodal.math.synthesis import support
+
+        if not self.candidates:
+            return np.ones(self.rest.shape[:2], bool)
+        return support(np.stack([c.mode.shape for c in self.candidates.values()])) > 0.5
 
     def _extend(self, shape: np.ndarray) -> np.ndarray:
         import scipy.ndimage as ndi

@@ -61,6 +61,8 @@ def check(name: str) -> str | None:
     """None when ``name`` is a colour space vfxmodal can use, else what is wrong (for validation)."""
     if name in NATIVE:
         return None
+    if not name:
+        return "expected a colour space name"
     try:
         cfg = config()
     except ParameterError as exc:
