@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from vfxmodal import Plate, extract_modes
+from vfxmodal.io.volume import DiskVolume
 from vfxmodal.math.shapes import mac
 from vfxmodal.math.synthetic import _bar_alpha, bar_scene, write_sequence
 
@@ -66,19 +67,20 @@ def test_damping_of_a_short_struck_clip_comes_from_its_decay(bar):
     assert mode.damping == pytest.approx(scene.dampings[0], rel=0.25)
 
 
-def test_memory_limit_takes_the_streaming_second_pass(tmp_path):
-    """A volume over the limit is decimated for peak picking; shapes still come at full resolution."""
+def test_a_volume_over_the_memory_limit_is_kept_on_disk_with_the_same_result(tmp_path):
+    """Over the limit the volume goes to a file (one pass over the plate, memory bounded by a block),
+    and every mode (frequency, damping, shape) is the one the in-memory volume gives, bit for bit."""
     scene = bar_scene(width=256, height=144, frames=120, modes=[(4.0, 0.02, 0.8)], seed=9)
     path = write_sequence(tmp_path, scene)
     plate = Plate(path, fps=scene.fps)
     one = extract_modes(plate, mask=scene.mask, count=1, sigma=0)
-    limit = 0.2 * one.bank.volume.nbytes
-    two = extract_modes(plate, mask=scene.mask, count=1, sigma=0, memory_limit=limit)
-    assert two.bank.volume.nbytes <= limit and two.bank.grid != two.bank.shape_grid
-    assert two.modeset.shape == (144, 256)
-    assert two.modeset.modes[0].frequency == pytest.approx(one.modeset.modes[0].frequency, rel=0.005)
-    on = scene.mask > 0.5
-    assert mac(two.modeset.modes[0].shape[on], one.modeset.modes[0].shape[on]) > 0.999
+    assert isinstance(one.bank.volume, np.ndarray)
+    two = extract_modes(plate, mask=scene.mask, count=1, sigma=0, memory_limit=0.2 * one.bank.volume.nbytes)
+    assert isinstance(two.bank.volume, DiskVolume) and two.bank.volume.shape == one.bank.volume.shape
+    assert np.array_equal(np.asarray(two.bank.volume), one.bank.volume)
+    (a,), (b,) = one.modeset.modes, two.modeset.modes
+    assert (a.frequency, a.damping) == (b.frequency, b.damping) and np.array_equal(a.shape, b.shape)
+    assert abs(a.frequency - 4.0) < 0.5 * scene.fps / scene.frames
 
 
 def test_dis_method_finds_the_same_modes(bar):

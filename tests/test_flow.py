@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import scipy.ndimage as ndi
 
-from vfxmodal.math.flow import ContrastFilter, DisFlow, PhaseFlow, gaussian_blur, upsample
+from vfxmodal.math.flow import ContrastFilter, DisFlow, PhaseFlow, RegionFlow, gaussian_blur, make_flow, upsample
 from vfxmodal.math.synthetic import band_limited_texture, bar_scene
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)
@@ -75,3 +75,28 @@ def test_contrast_filter_fills_low_contrast_pixels_from_confident_ones():
     u[0, :, 32:] = 5.0  # noisy garbage where there is no contrast
     out = upsample(ContrastFilter(weight, 4.0).apply(u)[0], (64, 64))
     assert abs(out[32, 40] - 0.5) < 0.05
+
+
+@pytest.mark.parametrize("method,close", [("phase", 0.005), ("dis", 0.02)])
+def test_a_masked_flow_measured_on_the_object_region_equals_the_whole_frame_on_the_object(method, close):
+    """With a mask only the object's bounding box (plus a margin) is measured: half of this frame.
+    On the object the motion is the whole frame's within a few thousandths of a pixel (measured RMS
+    0.0036 px phase, 0.013 px DIS, for 0.7 px of motion), and no further from the truth."""
+    scene = bar_scene(width=640, height=360, frames=16, modes=[(2.5, 0.02, 0.7), (6.5, 0.015, 0.25)])
+    frames = [scene.render_u8(t).astype(np.float32) / 255 @ LUMA for t in (0, 5, 11)]
+    whole = make_flow(method, frames[0])
+    region = make_flow(method, frames[0], mask=scene.mask)
+    assert isinstance(region, RegionFlow)
+    rows, cols = region.region
+    assert (rows.stop - rows.start) * (cols.stop - cols.start) < 0.55 * scene.mask.size
+    on = ndi.binary_erosion(scene.mask > 0.5, iterations=3)
+
+    def rms(x):
+        return float(np.sqrt((x[:, on] ** 2).sum(0).mean()))
+
+    for t, f in zip((5, 11), frames[1:], strict=True):
+        a, b = whole.displacement(f), region.displacement(f)
+        assert not b[:, : rows.start].any()  # nothing measured above the region
+        assert rms(a - b) < close
+        truth = scene.displacement(t)
+        assert rms(b - truth) < rms(a - truth) + close / 2

@@ -2,11 +2,13 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
+from vfxmodal.io.volume import DiskVolume
+from vfxmodal.math import spectra
 from vfxmodal.math.modal_fit import fit_mode
 from vfxmodal.math.peaks import parse_frequency_list
 from vfxmodal.math.shapes import mac, normalize_shape, phase_collinearity, rotate_to_real
 from vfxmodal.math.simulate import simulate
-from vfxmodal.math.spectra import SpectralAccumulator, detection_spectrum, dft_at, frequency_axis, power_spectrum
+from vfxmodal.math.spectra import detection_spectrum, dft_at, dft_matrix, frequency_axis, power_spectrum
 
 
 def test_sinusoid_amplitude_reads_in_pixels():
@@ -26,15 +28,22 @@ def test_sinusoid_amplitude_reads_in_pixels():
     assert power[k] == pytest.approx(0.09, rel=0.01)
 
 
-def test_streaming_accumulator_equals_the_in_memory_dft():
+def test_dft_at_streams_frames_and_reads_a_disk_volume_alike(monkeypatch):
+    """dft_at sums block by block over the frames: the same spectra whatever the block size, from an
+    array or from a DiskVolume, and equal to the direct windowed DFT."""
     rng = np.random.default_rng(0)
-    vol = rng.standard_normal((333, 50)).astype(np.float32)
+    vol = rng.standard_normal((333, 2, 25)).astype(np.float32)
     freqs = np.array([3.3, 17.0, 41.25])
     whole = dft_at(vol, freqs, 100.0)
-    acc = SpectralAccumulator(freqs, 333, 100.0, 50, chunk=7)
-    for row in vol:
-        acc.add(row)
-    assert np.allclose(acc.result(), whole, atol=1e-4)
+    assert whole.shape == (3, 2, 25)
+    x = vol.reshape(333, -1).astype(np.float64)
+    direct = dft_matrix(freqs, 333, 100.0) @ (x - x.mean(axis=0))
+    assert np.allclose(whole.reshape(3, -1), direct, atol=1e-5)
+    disk = DiskVolume.create(vol.shape)
+    for i in range(0, 333, 100):
+        disk[i : i + 100] = vol[i : i + 100]
+    monkeypatch.setattr(spectra, "FRAME_BLOCK_BYTES", 7 * 50 * 4)  # 7 frames a block
+    assert np.allclose(dft_at(disk, freqs, 100.0), whole, atol=1e-5)
 
 
 def test_detection_spectrum_finds_a_weak_mode_beside_a_strong_one_elsewhere():

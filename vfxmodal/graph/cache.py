@@ -35,6 +35,8 @@ import numpy as np
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import kinds
 from vfxmodal.io.atomic import share
+from vfxmodal.io.volume import DiskVolume
+from vfxmodal.io.volume import load as load_array
 
 log = logging.getLogger("vfxmodal")
 
@@ -164,7 +166,7 @@ def encode(value: Any, arrays: list[np.ndarray]) -> Any:
         return value
     if isinstance(value, float):
         return value if math.isfinite(value) else {"$float": repr(value)}
-    if isinstance(value, np.ndarray):
+    if isinstance(value, np.ndarray | DiskVolume):
         if value.dtype.hasobject:
             raise NotStorable("an array of Python objects")
         arrays.append(value)
@@ -260,7 +262,7 @@ class DiskCache:
                 )
             if meta.get("key") != key or meta.get("op") != op or meta.get("kind") != kind:
                 raise ValueError("its key, op or kind is not this node's (a foreign entry)")
-            arrays = {i: np.load(folder / f"{i}.npy", allow_pickle=False) for i in range(int(meta["arrays"]))}
+            arrays = {i: load_array(folder / f"{i}.npy") for i in range(int(meta["arrays"]))}
             value = decode(meta["value"], arrays)
             problem = kinds.check(kind, value)
             if problem:
@@ -297,7 +299,10 @@ class DiskCache:
             tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=self.folder))
             try:
                 for i, a in enumerate(arrays):
-                    np.save(tmp / f"{i}.npy", np.ascontiguousarray(a), allow_pickle=False)
+                    if isinstance(a, DiskVolume):
+                        a.save(tmp / f"{i}.npy")
+                    else:
+                        np.save(tmp / f"{i}.npy", np.ascontiguousarray(a), allow_pickle=False)
                 (tmp / ENTRY).write_text(json.dumps(meta))
                 share(tmp, 0o777)
                 if final.exists():

@@ -20,6 +20,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from vfxmodal.io.plate import Plate
+    from vfxmodal.io.volume import DiskVolume
 
 
 @dataclass
@@ -90,16 +91,15 @@ class ModeBank:
         Object mask at analysis resolution (all ones without a mask).
     masked : bool
         Whether the user gave the mask (shapes are then zero outside it).
-    volume : ndarray of float32, shape (T, 2, h·w)
-        Filtered displacements on the spectral grid ``grid`` (h, w).
+    volume : ndarray or DiskVolume of float32, shape (T, 2, h·w)
+        Filtered displacements on the filter's decimated grid ``grid`` (h, w); a
+        :class:`~vfxmodal.io.volume.DiskVolume` when it is too large for memory.
     grid : (int, int)
-        Grid of ``volume``; equals ``shape_grid`` unless memory forced a coarser one.
-    shape_grid : (int, int)
-        Grid of the filter on which mode shapes are accumulated.
+        Grid of ``volume`` and of the floor.
     settings : dict
         Method and parameters, recorded in the mode file.
     flow_options : dict
-        Options of the displacement estimator (to repeat the flow in a second pass).
+        Options of the displacement estimator.
     timings : dict
         Seconds per stage.
     """
@@ -113,9 +113,8 @@ class ModeBank:
     weights: np.ndarray
     mask: np.ndarray
     masked: bool
-    volume: np.ndarray
+    volume: np.ndarray | DiskVolume
     grid: tuple[int, int]
-    shape_grid: tuple[int, int]
     settings: dict
     flow_options: dict
     timings: dict = field(default_factory=dict)
@@ -129,20 +128,15 @@ class ModeBank:
         """Frequency resolution fps / T, Hz."""
         return self.fps / self.frames
 
-    def noise_floor(self, frequency: float, grid: tuple[int, int] | None = None) -> np.ndarray:
+    def noise_floor(self, frequency: float) -> np.ndarray:
         """Each pixel's noise power at ``frequency`` in the units of :func:`dft_at` (px², both components).
 
         The multitaper floor (unit-energy tapers) is scaled by 4·Σw²/(Σw)², the ratio of the analysis
-        window's noise gain to its amplitude calibration. On another ``grid`` (the second pass's), the
-        floor is resampled to it.
+        window's noise gain to its amplitude calibration.
         """
-        import cv2
-
         from vfxmodal.math.spectra import floor_at, window
 
         row = floor_at(self.floor, self.frames, int(round(frequency / self.resolution)))
-        if grid is not None and tuple(grid) != tuple(self.grid):
-            row = cv2.resize(row.reshape(self.grid), (grid[1], grid[0]), interpolation=cv2.INTER_LINEAR).reshape(-1)
         win = window(self.frames)
         return row * np.float32(4 * (win**2).sum() / win.sum() ** 2)
 

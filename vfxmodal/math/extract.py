@@ -1,16 +1,18 @@
 """From a plate to a modal basis: flow → contrast-weighted filter → mode bank → selection → shapes.
 
-Memory stays bounded on long high-speed clips. Pass one streams the plate once, filtering each
-frame's displacement and keeping it on the filter's decimated grid (lossless: the filtered field
-is smooth at that scale). If that volume would exceed ``memory_limit`` it is decimated further
-for the spectrum alone, peaks are picked there, and a streaming second pass accumulates only the
-selected frequencies at the filter's resolution.
+Memory stays bounded on clips of any length, in one pass over the plate: each frame's displacement
+is filtered and kept on the filter's decimated grid (lossless: the filtered field is smooth at that
+scale); if that volume would exceed ``memory_limit`` it is kept in a file instead
+(:class:`vfxmodal.io.volume.DiskVolume`), and everything downstream — spectra, shape tests, modal
+fits, shapes — reads it a block at a time. Frames are measured on all cores, a frame per core.
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import cv2
@@ -20,6 +22,7 @@ from vfxmodal import __version__
 from vfxmodal.errors import ParameterError, PlateError, SelectionError
 from vfxmodal.graph.kinds import Mode, ModeBank, ModeSet
 from vfxmodal.io.plate import Plate
+from vfxmodal.io.volume import DiskVolume
 from vfxmodal.math.flow import ContrastFilter, make_flow, upsample
 from vfxmodal.math.modal_fit import fit_mode, modal_coordinates
 from vfxmodal.math.peaks import (
@@ -34,9 +37,9 @@ from vfxmodal.math.peaks import (
     shape_test,
     wiener_gain,
 )
+from vfxmodal.math.pyramid import WORKERS
 from vfxmodal.math.shapes import normalize_shape, rotate_to_real
 from vfxmodal.math.spectra import (
-    SpectralAccumulator,
     detection_spectrum,
     dft_at,
     frequency_axis,
@@ -54,45 +57,65 @@ RECT_HALF_POWER_BINS = 0.886
 DEFAULT_SIGMA = 0.03
 #: modes picked automatically, unless told otherwise
 DEFAULT_COUNT = 5
-#: default cap on the in-memory displacement volume, bytes
-DEFAULT_MEMORY_LIMIT = 1.5 * 2**30
+#: largest displacement volume kept in memory, bytes; a larger one is kept on disk
+DEFAULT_MEMORY_LIMIT = 512 * 2**20
 MIN_FRAMES = 16
 
 
-def _flow_and_filter(plate: Plate, method: str, sigma_px: float, flow_options: dict, mask: np.ndarray | None):
+def _flow_and_filter(
+    plate: Plate, method: str, sigma_px: float, flow_options: dict, mask: np.ndarray | None, *, workers: int = WORKERS
+):
     """The displacement estimator against the plate's first frame, and its contrast-weighted filter.
 
     With a mask, the filter's weights are zero off the object: it averages the object's motion over
-    the object only and never carries it across the silhouette onto the background.
+    the object only and never carries it across the silhouette onto the background. ``workers`` is
+    the estimator's own FFT threads.
     """
     frames = plate.iter_luma()
     reference = next(frames)
     frames.close()
-    flow = make_flow(method, reference, **flow_options)
+    options = {**flow_options, "workers": workers} if method == "phase" else flow_options
+    flow = make_flow(method, reference, mask=mask, **options)
     weight = flow.confidence if mask is None else flow.confidence * mask
     filt = ContrastFilter(weight, sigma_px)
     return flow, filt
 
 
-def _stream_fields(plate: Plate, flow, filt, label: str, timing: dict | None = None):
-    """Yield (index, filtered displacement (2, h, w)) for every frame; adds stage seconds to ``timing``."""
+def _stream_fields(plate: Plate, flow, filt, label: str, timing: dict, threads: int = 1):
+    """Yield (index, filtered displacement (2, h, w)) for every frame, in order.
+
+    With ``threads`` > 1 that many frames are measured at once (the estimators' array work releases
+    the GIL; each frame's result does not depend on the others, so the fields are the same bit for
+    bit). ``timing`` gets the seconds spent decoding (``read``) and waiting for fields (``flow``).
+    """
     prog = Progress(label, plate.frames)
-    timing = {} if timing is None else timing
-    for key in ("read", "flow", "filter"):
+    for key in ("read", "flow"):
         timing.setdefault(key, 0.0)
-    t0 = time.perf_counter()
-    for i, frame in enumerate(plate.iter_luma()):
-        t1 = time.perf_counter()
-        u = flow.displacement(frame)
-        t2 = time.perf_counter()
-        f = filt.apply(u)
-        t3 = time.perf_counter()
-        timing["read"] += t1 - t0
-        timing["flow"] += t2 - t1
-        timing["filter"] += t3 - t2
-        yield i, f
-        prog.step()
-        t0 = time.perf_counter()
+
+    def measure(frame):
+        return filt.apply(flow.displacement(frame))
+
+    frames = plate.iter_luma()
+    with ThreadPoolExecutor(max(1, threads), thread_name_prefix="vfxmodal-flow") as pool:
+        pending: deque = deque()
+        done = False
+        i = 0
+        while pending or not done:
+            while not done and len(pending) < 2 * threads:
+                t0 = time.perf_counter()
+                frame = next(frames, None)
+                timing["read"] += time.perf_counter() - t0
+                if frame is None:
+                    done = True
+                else:
+                    pending.append(pool.submit(measure, frame))
+            if pending:
+                t0 = time.perf_counter()
+                field = pending.popleft().result()
+                timing["flow"] += time.perf_counter() - t0
+                yield i, field
+                i += 1
+                prog.step()
 
 
 @dataclass(frozen=True)
@@ -127,14 +150,8 @@ def field_chunk(job: FieldJob, start: int, stop: int) -> np.ndarray:
     part = job.plate((start, stop))
     out = np.empty((part.frames, 2, job.grid[0] * job.grid[1]), np.float32)
     for i, frame in enumerate(part.iter_luma()):
-        out[i] = _on_grid(filt.apply(flow.displacement(frame)), job.grid, filt.out_shape)
+        out[i] = filt.apply(flow.displacement(frame)).reshape(2, -1)
     return out
-
-
-def _on_grid(f: np.ndarray, grid: tuple[int, int], shape_grid: tuple[int, int]) -> np.ndarray:
-    if tuple(grid) != tuple(shape_grid):
-        f = np.stack([cv2.resize(c, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) for c in f])
-    return f.reshape(2, -1)
 
 
 def compute_mode_bank(
@@ -162,7 +179,8 @@ def compute_mode_bank(
     levels, scales : optional
         Pyramid height and the levels combined in the phase solve (phase method only).
     memory_limit : float
-        Largest in-memory displacement volume, bytes.
+        Largest displacement volume kept in memory, bytes; a larger one is kept in a temporary
+        file (``TMPDIR``) and read a block at a time.
     chunks : callable, optional
         ``chunks(job, ranges)`` yields ``(start, fields)`` for frame ranges computed elsewhere (by
         :func:`field_chunk`, e.g. on Dask workers: :mod:`vfxmodal.distributed`); the result is the
@@ -186,28 +204,33 @@ def compute_mode_bank(
     flow_options = {} if method == "dis" else {"levels": levels, "scales": scales}
     if method == "dis" and (levels is not None or scales is not None):
         raise ParameterError("levels/scales apply to the phase method only")
-    flow, filt = _flow_and_filter(plate, method, sigma_px, flow_options, mask if masked else None)
-    shape_grid = filt.out_shape
+    # phase flow measures a frame per core (its estimator is read-only once built); OpenCV's DIS
+    # object is not safe to share between threads, and is parallel inside
+    threads = WORKERS if chunks is None and method == "phase" else 1
+    flow, filt = _flow_and_filter(
+        plate, method, sigma_px, flow_options, mask if masked else None, workers=max(1, WORKERS // threads)
+    )
+    grid = filt.out_shape
     t = plate.frames
-    extra = 1
-    while t * 2 * (shape_grid[0] // extra) * (shape_grid[1] // extra) * 4 > memory_limit and extra < 64:
-        extra += 1
-    grid = (max(1, shape_grid[0] // extra), max(1, shape_grid[1] // extra)) if extra > 1 else shape_grid
-    if extra > 1:
+    shape = (t, 2, grid[0] * grid[1])
+    if t * 2 * grid[0] * grid[1] * 4 > memory_limit:
+        volume = DiskVolume.create(shape)
         log.info(
-            "the displacement volume at %dx%d would exceed the memory limit; picking peaks at %dx%d "
-            "and reading the shapes in a second pass",
-            shape_grid[1],
-            shape_grid[0],
+            "the displacement volume (%d frames at %dx%d, %.0f MB) is over the memory limit (%.0f MB): "
+            "kept in a temporary file",
+            t,
             grid[1],
             grid[0],
+            volume.nbytes / 2**20,
+            memory_limit / 2**20,
         )
-    volume = np.empty((t, 2, grid[0] * grid[1]), np.float32)
+    else:
+        volume = np.empty(shape, np.float32)
     t_setup = time.perf_counter() - t_start
     timing: dict = {}
     if chunks is None:
-        for i, f in _stream_fields(plate, flow, filt, f"{method} flow", timing):
-            volume[i] = _on_grid(f, grid, shape_grid)
+        for i, f in _stream_fields(plate, flow, filt, f"{method} flow", timing, threads):
+            volume[i] = f.reshape(2, -1)
     else:
         first = plate.frame_numbers[0]
         job = FieldJob(
@@ -228,8 +251,7 @@ def compute_mode_bank(
             volume[start - first : start - first + len(fields)] = fields
         timing["flow"] = time.perf_counter() - t0
     t_sp = time.perf_counter()
-    confidence = cv2.resize(filt.confidence, (grid[1], grid[0]), interpolation=cv2.INTER_AREA)
-    weights = (cv2.resize(mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) * confidence).reshape(-1)
+    weights = (cv2.resize(mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA) * filt.confidence).reshape(-1)
     freqs = frequency_axis(t, plate.fps)
     power = power_spectrum(volume, weights)
     snr, floor = detection_spectrum(volume, weights)
@@ -250,7 +272,6 @@ def compute_mode_bank(
         masked,
         volume,
         grid,
-        shape_grid,
         settings,
         flow_options,
         timings,
@@ -310,18 +331,17 @@ def select_peaks(
     """
     check_selection(bank.fps, fmin, fmax, count, freqs)
     nyq = bank.fps / 2
-    flat = bank.volume.reshape(bank.frames, 2, -1)
     if freqs:
         chosen = []
         for peak in requested_peaks(bank.frequencies, bank.snr, bank.power, freqs):
-            chosen.append((peak, _shape_test(bank, flat, peak)))
+            chosen.append((peak, _shape_test(bank, peak)))
     else:
         cands = candidate_peaks(bank.frequencies, bank.snr, bank.power, fmin, fmax, min_prominence_db, min_separation)
         chosen = []
         for peak in cands:
             if len(chosen) == count:
                 break
-            test = _shape_test(bank, flat, peak)
+            test = _shape_test(bank, peak)
             why = None if is_mode(test) else f"its moving pixels are not in phase (MPC {test.mpc:.2f})"
             why = why or shadow_of(peak, test, chosen, bank.resolution)
             if not why:
@@ -345,7 +365,7 @@ def select_peaks(
     return sorted((p for p, _ in chosen), key=lambda p: p.frequency)
 
 
-def _shape_test(bank: ModeBank, flat: np.ndarray, peak: Peak) -> ShapeTest:
+def _shape_test(bank: ModeBank, peak: Peak) -> ShapeTest:
     """The shape test at the frequency within ±2 bins of the peak where its most moving pixels move most.
 
     The detection spectrum's multitaper is 5 bins wide, so its maximum can sit a bin or two from
@@ -354,7 +374,7 @@ def _shape_test(bank: ModeBank, flat: np.ndarray, peak: Peak) -> ShapeTest:
     """
     offsets = np.arange(-2.0, 2.01, 0.5) * bank.resolution
     trial = np.clip(peak.frequency + offsets, bank.resolution, bank.fps / 2)
-    phi = dft_at(flat.reshape(bank.frames, -1), trial, bank.fps).reshape(len(trial), 2, -1)
+    phi = dft_at(bank.volume, trial, bank.fps)
     floor = bank.noise_floor(peak.frequency)
     ratio = (np.abs(phi) ** 2).sum(axis=1) / np.maximum(floor, 1e-30)[None] * (bank.weights > 0)[None]
     k = max(1, min(ratio.shape[1], max(16, int((bank.weights > 0).sum()) // 500)))
@@ -369,7 +389,7 @@ def _fit(bank: ModeBank, chosen: list[tuple[Peak, ShapeTest]]) -> list[Peak]:
     """Refine each chosen peak's frequency and damping from its modal coordinate (in place; returns the peaks)."""
     shapes = [rotate_to_real(test.weighted).real.reshape(-1) for _, test in chosen]
     weights = np.concatenate([bank.weights, bank.weights]).astype(np.float32)
-    q = modal_coordinates(bank.volume.reshape(bank.frames, -1), np.stack(shapes), weights)
+    q = modal_coordinates(bank.volume, np.stack(shapes), weights)
     f0 = np.array([p.frequency for p, _ in chosen])
     for k, (peak, _) in enumerate(chosen):
         others = np.abs(np.delete(f0, k) - f0[k])
@@ -400,23 +420,12 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
     plate = bank.plate
     freqs = np.array([p.frequency for p in peaks])
     t0 = time.perf_counter()
-    grid = bank.shape_grid
-    if bank.grid != bank.shape_grid:
-        # second pass: accumulate just these frequencies on the filter's grid
-        s = bank.settings
-        flow, filt = _flow_and_filter(
-            plate, s["method"], s["sigmaPixels"], bank.flow_options, bank.mask if bank.masked else None
-        )
-        acc = SpectralAccumulator(freqs, plate.frames, plate.fps, 2 * grid[0] * grid[1])
-        for _, f in _stream_fields(plate, flow, filt, "shapes (second pass)"):
-            acc.add(f)
-        phi = acc.result().reshape(len(peaks), 2, -1)
-    else:
-        phi = dft_at(bank.volume.reshape(bank.frames, -1), freqs, bank.fps).reshape(len(peaks), 2, -1)
+    grid = bank.grid
+    phi = dft_at(bank.volume, freqs, bank.fps)
     modes = []
     h, w = plate.height, plate.width
     for k, peak in enumerate(peaks):
-        floor = bank.noise_floor(peak.frequency, grid)
+        floor = bank.noise_floor(peak.frequency)
         ratio = (np.abs(phi[k]) ** 2).sum(axis=0) / np.maximum(floor, 1e-30)
         gain = wiener_gain(ratio)
         shape = np.empty((h, w, 2), np.complex64)

@@ -73,6 +73,8 @@ class PhaseFlow:
     regularization : float
         Tikhonov weight relative to the local information, so that pixels with one dominant
         orientation (edges) get the normal-flow solution instead of noise.
+    workers : int
+        FFT threads (default: all cores).
     """
 
     def __init__(
@@ -82,6 +84,8 @@ class PhaseFlow:
         scales: list[int] | None = None,
         orientations: int = 4,
         regularization: float = 1e-3,
+        *,
+        workers: int = WORKERS,
     ) -> None:
         reference = np.asarray(reference, np.float32)
         self.frame_shape = h, w = reference.shape
@@ -95,7 +99,7 @@ class PhaseFlow:
         self.levels = levels
         self.padded_shape = _pad_shape(h, w, levels)
         self._m = _margin(levels)
-        self.pyramid = SteerablePyramid(self.padded_shape, levels, orientations)
+        self.pyramid = SteerablePyramid(self.padded_shape, levels, orientations, workers=workers)
         spec = self.pyramid.spectrum(self._pad(reference))
         self._ref_conj, self._wx, self._wy, self._cx, self._cy, self._inv = {}, {}, {}, {}, {}, {}
         m_acc = None
@@ -130,9 +134,9 @@ class PhaseFlow:
         crop = spec[np.ix_(pyr._rows[s], pyr._cols[s])][None] * pyr.masks[s]
         kx = (2 * np.pi * np.fft.fftfreq(ws)).astype(np.float32)[None, None, :]
         ky = (2 * np.pi * np.fft.fftfreq(hs)).astype(np.float32)[None, :, None]
-        b = scipy.fft.ifft2(crop, axes=(-2, -1), workers=WORKERS)
-        dx = scipy.fft.ifft2(crop * (1j * kx), axes=(-2, -1), workers=WORKERS, overwrite_x=True)
-        dy = scipy.fft.ifft2(crop * (1j * ky), axes=(-2, -1), workers=WORKERS, overwrite_x=True)
+        b = scipy.fft.ifft2(crop, axes=(-2, -1), workers=pyr.workers)
+        dx = scipy.fft.ifft2(crop * (1j * kx), axes=(-2, -1), workers=pyr.workers, overwrite_x=True)
+        dy = scipy.fft.ifft2(crop * (1j * ky), axes=(-2, -1), workers=pyr.workers, overwrite_x=True)
         scale = np.float32(1.0 / 2**s)
         gx = (np.imag(np.conj(b) * dx) * scale).astype(np.float32)
         gy = (np.imag(np.conj(b) * dy) * scale).astype(np.float32)
@@ -234,13 +238,83 @@ def _to_u8(img: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(img * 255.0), 0, 255).astype(np.uint8)
 
 
-def make_flow(method: str, reference: np.ndarray, **options) -> PhaseFlow | DisFlow:
-    """Build the displacement estimator named ``method`` ("phase" or "dis")."""
+def make_flow(
+    method: str, reference: np.ndarray, *, mask: np.ndarray | None = None, **options
+) -> PhaseFlow | DisFlow | RegionFlow:
+    """Build the displacement estimator named ``method`` ("phase" or "dis").
+
+    With a ``mask`` (H, W), the estimator measures only the mask's bounding box plus a margin
+    (:class:`RegionFlow`): the analysis weighs motion by the mask, so motion elsewhere is never used.
+    """
+    if method not in ("phase", "dis"):
+        raise ParameterError(f"method: expected 'phase' or 'dis', got {method!r}")
+    make = PhaseFlow if method == "phase" else DisFlow
+    if mask is None:
+        return make(reference, **options)
+    h, w = reference.shape
     if method == "phase":
-        return PhaseFlow(reference, **options)
-    if method == "dis":
-        return DisFlow(reference, **options)
-    raise ParameterError(f"method: expected 'phase' or 'dis', got {method!r}")
+        top = max_levels((h, w))
+        levels = options.get("levels")
+        options = {**options, "levels": min(4, top) if levels is None else int(levels)}
+        margin = 2 * _margin(options["levels"])  # the coarsest band's wavelength, twice, of real picture
+    else:
+        margin = 64
+    region = object_region(mask, margin, 2 * margin)
+    if region == (slice(0, h), slice(0, w)):
+        return make(reference, **options)
+    return RegionFlow(make(np.ascontiguousarray(reference[region]), **options), region, (h, w))
+
+
+def object_region(mask: np.ndarray, margin: int, least: int) -> tuple[slice, slice]:
+    """Rows and columns of the mask's support widened by ``margin`` px on each side (at least
+    ``least`` px on each axis, within the frame); the whole frame for an empty mask."""
+    h, w = mask.shape
+    rows, cols = np.flatnonzero(mask.max(axis=1) > 0), np.flatnonzero(mask.max(axis=0) > 0)
+    if not len(rows):
+        return slice(0, h), slice(0, w)
+
+    def span(lo: int, hi: int, n: int) -> slice:
+        lo, hi = lo - margin, hi + 1 + margin
+        grow = max(0, least - (hi - lo))
+        lo, hi = lo - grow // 2, hi + grow - grow // 2
+        return slice(max(0, lo), min(n, hi))
+
+    return span(rows[0], rows[-1], h), span(cols[0], cols[-1], w)
+
+
+class RegionFlow:
+    """A displacement estimator run on one region of the frame: zero motion and confidence outside.
+
+    The analysis filter weighs motion by the mask (zero off the object), so only the object's
+    motion is ever used; measuring it on the object's bounding box plus a margin of real picture
+    (two wavelengths of the coarsest band, then the estimator's own mirrored border) gives the same
+    field on the object as the whole frame does, at the cost of the box (tests/test_flow.py).
+
+    Parameters
+    ----------
+    inner : PhaseFlow or DisFlow
+        The estimator, built on the region of the reference frame.
+    region : (slice, slice)
+        Rows and columns of the frame it covers.
+    shape : (int, int)
+        The whole frame's (H, W).
+    """
+
+    def __init__(self, inner: PhaseFlow | DisFlow, region: tuple[slice, slice], shape: tuple[int, int]) -> None:
+        self.inner, self.region, self.frame_shape = inner, region, tuple(shape)
+        self.confidence = np.zeros(shape, np.float32)
+        self.confidence[region] = inner.confidence
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)  # levels, scales, ...
+
+    def displacement(self, frame: np.ndarray) -> np.ndarray:
+        """Displacement (2, H, W) of ``frame``, measured on the region (see :class:`PhaseFlow`)."""
+        if frame.shape != self.frame_shape:
+            raise ParameterError(f"flow: frame is {frame.shape[::-1]}, the reference is {self.frame_shape[::-1]}")
+        u = np.zeros((2, *self.frame_shape), np.float32)
+        u[(slice(None), *self.region)] = self.inner.displacement(np.ascontiguousarray(frame[self.region]))
+        return u
 
 
 # --- contrast-weighted filtering ---------------------------------------------------------------

@@ -37,6 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft
 
+from vfxmodal.math.spectra import frame_blocks
+
 #: envelope straightness (R² of the log-envelope line) above which a clip is read as a free decay
 FREE_DECAY_R2 = 0.8
 
@@ -69,8 +71,9 @@ def modal_coordinates(volume: np.ndarray, shapes: np.ndarray, weights: np.ndarra
 
     Parameters
     ----------
-    volume : ndarray of float32, shape (T, M)
-        Displacements (all components of all pixels) of every frame, px.
+    volume : ndarray or DiskVolume of float32, shape (T, ...)
+        Displacements of every frame (M values each: all components of all pixels), px; read a
+        block of frames at a time.
     shapes : ndarray of float, shape (K, M)
         Real mode shapes.
     weights : ndarray, shape (M,)
@@ -83,7 +86,9 @@ def modal_coordinates(volume: np.ndarray, shapes: np.ndarray, weights: np.ndarra
     wp = (shapes * weights[None]).astype(np.float32)  # (K, M)
     gram = wp.astype(np.float64) @ shapes.T.astype(np.float64)
     gram += np.eye(len(gram)) * 1e-9 * max(float(np.trace(gram)), 1e-30)
-    proj = volume @ wp.T  # (T, K)
+    proj = np.empty((volume.shape[0], len(wp)), np.float32)
+    for start, block in frame_blocks(volume):
+        proj[start : start + len(block)] = block @ wp.T  # (n, K)
     return np.linalg.solve(gram, proj.T.astype(np.float64)).T
 
 

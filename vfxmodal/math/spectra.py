@@ -90,87 +90,49 @@ def dft_matrix(freqs: np.ndarray, frames: int, fps: float, start: int = 0) -> np
     return scale * win[t][None, :] * np.exp(-2j * np.pi * np.outer(freqs, t) / fps)
 
 
-def dft_at(volume: np.ndarray, freqs: np.ndarray, fps: float) -> np.ndarray:
-    """Spectra of every series at the given frequencies (mean removed).
+#: bytes of consecutive frames read at a time by the streaming sums (:func:`dft_at`, modal coordinates)
+FRAME_BLOCK_BYTES = 32 * 2**20
+
+
+def frame_blocks(volume, max_bytes: int | None = None):
+    """Consecutive frames of a (T, ...) volume (an array or a :class:`~vfxmodal.io.volume.DiskVolume`),
+    as ``(start, block)`` with ``block`` float32 of shape (n, P), P the values per frame."""
+    t = volume.shape[0]
+    per = max(1, int(np.prod(volume.shape[1:])))
+    n = max(1, (max_bytes or FRAME_BLOCK_BYTES) // (4 * per))
+    for start in range(0, t, n):
+        block = np.asarray(volume[start : start + n], np.float32)
+        yield start, block.reshape(len(block), per)
+
+
+def dft_at(volume, freqs: np.ndarray, fps: float) -> np.ndarray:
+    """Spectra of every series at the given frequencies (mean removed), in one pass over the frames.
 
     Parameters
     ----------
-    volume : ndarray of float32, shape (T, P)
+    volume : ndarray or DiskVolume of float32, shape (T, ...)
     freqs : ndarray, shape (K,)
         Frequencies in Hz (need not be FFT bins).
     fps : float
 
     Returns
     -------
-    phi : ndarray of complex64, shape (K, P)
+    phi : ndarray of complex64, shape (K, ...)
+        The trailing shape of ``volume``.
     """
-    acc = SpectralAccumulator(freqs, volume.shape[0], fps, volume.shape[1])
-    for start in range(0, volume.shape[0], acc.chunk):
-        acc.add_block(start, volume[start : start + acc.chunk])
-    return acc.result()
-
-
-class SpectralAccumulator:
-    """Streaming windowed DFT at chosen frequencies: feed frames in order, read the spectra at the end.
-
-    Frames are buffered and folded in with one real matrix product per ``chunk`` frames, so a long
-    clip costs O(K·P) memory instead of O(T·P).
-
-    Parameters
-    ----------
-    freqs : ndarray, shape (K,)
-        Frequencies in Hz.
-    frames : int
-        Total number of frames that will be added.
-    fps : float
-    size : int
-        Values per frame (P).
-    """
-
-    def __init__(self, freqs: np.ndarray, frames: int, fps: float, size: int, chunk: int = 64) -> None:
-        self.freqs = np.asarray(freqs, float)
-        self.frames, self.fps, self.size, self.chunk = frames, fps, size, chunk
-        self._sum = np.zeros((2 * len(self.freqs), size), np.float64)
-        self._mean = np.zeros(size, np.float64)
-        self._buf = np.empty((chunk, size), np.float32)
-        self._n = 0  # frames in the buffer
-        self._next = 0  # index of the next frame
-
-    def add(self, field: np.ndarray) -> None:
-        """Add the next frame's values (any shape with ``size`` elements)."""
-        self._buf[self._n] = field.reshape(-1)
-        self._n += 1
-        if self._n == self.chunk:
-            self._flush()
-
-    def add_block(self, start: int, block: np.ndarray) -> None:
-        """Add consecutive frames ``start .. start + len(block)`` at once (shape (n, P))."""
-        if start != self._next or self._n:
-            raise ValueError("frames must be added in order")
-        self._fold(start, np.asarray(block, np.float32))
-
-    def _fold(self, start: int, block: np.ndarray) -> None:
-        e = dft_matrix(self.freqs, self.frames, self.fps, start)[:, : len(block)]
-        rows = np.concatenate([e.real, e.imag]).astype(np.float32)
-        self._sum += rows @ block
-        self._mean += block.sum(axis=0, dtype=np.float64)
-        self._next = start + len(block)
-
-    def _flush(self) -> None:
-        if self._n:
-            n, self._n = self._n, 0
-            self._fold(self._next, self._buf[:n])
-
-    def result(self) -> np.ndarray:
-        """Spectra (K, P) complex64, with the temporal mean's leakage removed."""
-        self._flush()
-        if self._next != self.frames:
-            raise ValueError(f"expected {self.frames} frames, got {self._next}")
-        k = len(self.freqs)
-        mean = self._mean / self.frames
-        e = dft_matrix(self.freqs, self.frames, self.fps).sum(axis=1)  # response of the window to a constant
-        phi = self._sum[:k] + 1j * self._sum[k:] - np.outer(e, mean)
-        return phi.astype(np.complex64)
+    t = volume.shape[0]
+    freqs = np.asarray(freqs, float)
+    k = len(freqs)
+    per = int(np.prod(volume.shape[1:]))
+    sums = np.zeros((2 * k, per), np.float64)
+    mean = np.zeros(per, np.float64)
+    for start, block in frame_blocks(volume):
+        e = dft_matrix(freqs, t, fps, start)[:, : len(block)]
+        sums += np.concatenate([e.real, e.imag]).astype(np.float32) @ block
+        mean += block.sum(axis=0, dtype=np.float64)
+    e = dft_matrix(freqs, t, fps).sum(axis=1)  # response of the window to a constant
+    phi = sums[:k] + 1j * sums[k:] - np.outer(e, mean / t)
+    return phi.astype(np.complex64).reshape(k, *volume.shape[1:])
 
 
 #: multitaper settings of the detection spectrum: time-half-bandwidth NW (bins) and taper count
