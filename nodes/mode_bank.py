@@ -19,7 +19,9 @@ class ModeBankNode(NodeType):
         spec = ctx.input("flow")
         plate = spec.clip.plate(spec.frames)
         mask = read_mask(spec.mask, plate) if spec.mask else None
-        return compute_mode_bank(plate, mask, method=spec.method, sigma=spec.sigma, levels=spec.levels)
+        return compute_mode_bank(
+            plate, mask, method=spec.method, sigma=spec.sigma, levels=spec.levels, chunks=ctx.chunks
+        )
 
 
 NODE = ModeBankNode

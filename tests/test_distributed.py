@@ -79,3 +79,31 @@ def test_the_modes_command_runs_on_local_workers(bar, tmp_path):
     args = ["-q", "modes", path, "--fps", "60", "--frames", "1-120", "--count", "2", "--workers", "2", "-o", str(out)]
     assert main(args) == 0
     assert len(read_modes(out).modes) == 2
+
+
+def test_a_shots_mode_bank_runs_on_the_cluster_with_the_same_bank(bar, client, tmp_path):
+    """``render/prepare --workers/--scheduler``: the graph hands the cluster to mode_bank; the bank is
+    the one this process computes, bit for bit, and its hash does not change."""
+    import cv2
+
+    from vfxmodal.distributed import dask_chunks
+    from vfxmodal.graph.kinds import Clip, FlowSpec
+    from vfxmodal.testing import NodeHarness
+
+    scene, path = bar
+    mask = tmp_path / "mask.png"
+    cv2.imwrite(str(mask), (scene.mask > 0.5).astype(np.uint8) * 255)
+    spec = FlowSpec(Clip(path, scene.fps, 0, "srgb"), "phase", 0.03, "1-120", str(mask), None)
+    here = NodeHarness("mode_bank", inputs={"flow": spec}, cache_dir=tmp_path / "a")
+    there = NodeHarness("mode_bank", inputs={"flow": spec}, cache_dir=tmp_path / "b")
+    run, used = dask_chunks(client), []
+
+    def chunks(job, ranges):
+        used.extend(ranges)
+        yield from run(job, ranges)
+
+    there.graph.chunks = chunks
+    assert there.hash() == here.hash()
+    a, b = here.evaluate(), there.evaluate()
+    assert used and sum(stop - start + 1 for start, stop in used) == 120
+    assert np.array_equal(a.volume, b.volume) and np.array_equal(a.power, b.power)

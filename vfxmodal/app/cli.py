@@ -112,11 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("-o", "--output", default="modes.exr", help="mode file to write (default modes.exr)")
     m.add_argument("--json", action="store_true", help="print a JSON summary of the modes on stdout")
     m.add_argument("--report", metavar="DIR", help="write spectrum.png, spectrum.csv and modes.png into DIR")
-    dist = m.add_mutually_exclusive_group()
-    dist.add_argument(
-        "--workers", type=_positive("--workers", int), help="compute the flow on a local Dask cluster of N processes"
-    )
-    dist.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="compute the flow on this Dask cluster")
+    _dask_options(m)
 
     d = sub.add_parser(
         "demo",
@@ -148,8 +144,10 @@ def build_parser() -> argparse.ArgumentParser:
     r = shot_parser("render", "render a shot's frames to EXR")
     r.add_argument("--frames", help="frames to render, e.g. 1001-1050 (default: the shot's)")
     r.add_argument("--skip-existing", action="store_true", help="leave frames already written")
+    _dask_options(r)
     shot_parser("validate", "check a shot file and report every problem")
-    shot_parser("prepare", "evaluate a shot's analysis (its shot-level nodes) into the cache, e.g. a farm's first step")
+    prepare = "evaluate a shot's analysis (its shot-level nodes) into the cache, e.g. a farm's first step"
+    _dask_options(shot_parser("prepare", prepare))
     fm = shot_parser("farm", "write the shot as an Open Job Description job (analysis, then frame chunks)")
     fm.add_argument("--chunk", type=_positive("--chunk", int), default=10, help="frames per render task (10)")
     fm.add_argument("--frames", help="frames to render (default: the shot's)")
@@ -230,12 +228,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     freqs = parse_frequency_list(args.freqs) if args.freqs else None
     plate = Plate(args.plate, fps=args.fps, frames=args.frames, roi=args.roi, downscale=args.downscale)
     mask = read_mask(args.mask, plate) if args.mask else None
-    with contextlib.ExitStack() as stack:
-        chunks = None
-        if args.workers or args.scheduler:
-            from vfxmodal.distributed import dask_chunks, dask_client
-
-            chunks = dask_chunks(stack.enter_context(dask_client(args.scheduler, args.workers)))
+    with _analysis_chunks(args) as chunks:
         analysis = _extract(plate, mask, args, freqs, chunks)
     write_modes(args.output, analysis.modeset)
     log.info("wrote %s (%d modes, %dx%d)", args.output, len(analysis.modeset.modes), *analysis.modeset.shape[::-1])
@@ -247,6 +240,26 @@ def cmd_modes(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(analysis.summary(), indent=2))
     return 0
+
+
+def _dask_options(p: argparse.ArgumentParser) -> None:
+    dist = p.add_mutually_exclusive_group()
+    dist.add_argument(
+        "--workers", type=_positive("--workers", int), help="compute the flow on a local Dask cluster of N processes"
+    )
+    dist.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="compute the flow on this Dask cluster")
+
+
+@contextlib.contextmanager
+def _analysis_chunks(args: argparse.Namespace):
+    """The flow's ``chunks`` strategy: a Dask cluster's (--workers/--scheduler), else None (this process)."""
+    if not (args.workers or args.scheduler):
+        yield None
+        return
+    from vfxmodal.distributed import dask_chunks, dask_client
+
+    with dask_client(args.scheduler, args.workers) as client:
+        yield dask_chunks(client)
 
 
 def _extract(plate, mask, args: argparse.Namespace, freqs, chunks):
@@ -321,7 +334,8 @@ def cmd_render(args: argparse.Namespace) -> int:
             frames = parse_frames(args.frames)
         except ParameterError as exc:
             raise ParameterError(f"--frames: {exc}") from None
-    result = render(graph, frames, skip_existing=args.skip_existing)
+    with _analysis_chunks(args) as graph.chunks:
+        result = render(graph, frames, skip_existing=args.skip_existing)
     if args.debug:
         import traceback
 
@@ -342,8 +356,9 @@ def cmd_prepare(args: argparse.Namespace) -> int:
     graph = _load(args)
     names = graph.shot_level()
     first = graph.shot.frames[0]
-    for name in names:
-        graph.evaluate(name, first)
+    with _analysis_chunks(args) as graph.chunks:
+        for name in names:
+            graph.evaluate(name, first)
     cached = [n for n in names if graph.nodes[n].type.persist]
     log.info("prepared %s: %s in %s", graph.shot.label, ", ".join(names) or "nothing shot-level", graph.cache_dir)
     if not cached:

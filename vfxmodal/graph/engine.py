@@ -229,6 +229,11 @@ class Context:
             return values
         return values[0] if values else None
 
+    @property
+    def chunks(self):
+        """Where analysis measures frames (:attr:`Graph.chunks`): pass it on to ``compute_mode_bank``."""
+        return self.graph.chunks
+
     def input_hash(self, name: str) -> str:
         """Hash of the (first) node connected to an input, at the context frame."""
         return self.graph.hash(self.node.inputs[name][0], self.frame)
@@ -293,6 +298,10 @@ class Graph:
         self._fact_problems: list[tuple[str, str | None, str]] = []
         #: (node, parameter, message) of what validation found legal but suspicious
         self.warnings: list[tuple[str, str | None, str]] = []
+        #: where shot-level analysis measures its frames: a ``chunks`` strategy of
+        #: :func:`vfxmodal.math.extract.compute_mode_bank` (``render --workers/--scheduler``: a Dask
+        #: cluster's) or None (this process). Not in any hash: the result is the same bit for bit.
+        self.chunks = None
 
     def memo(self, key: tuple, make):
         """A value derived from hashed inputs, made once per graph (e.g. a layout of the mode shapes)."""
