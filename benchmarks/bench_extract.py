@@ -1,9 +1,10 @@
 """Benchmarks of the analysis: run with ``python benchmarks/bench_extract.py [--fork]``.
 
-1. Extraction of a Wireman-sized synthetic clip (349 frames, 720x1280, 60 fps, MPEG-4), stage by
-   stage (read → flow → filter → spectrum → selection/shapes), against the 60 s target.
-2. Our batched complex64 pyramid against pyrtools' SteerablePyramidFreq(is_complex=True) on the
+1. Our batched complex64 pyramid against pyrtools' SteerablePyramidFreq(is_complex=True) on the
    same 720p frames, in the same process (target: ≥ 5x).
+2. Extraction of a Wireman-sized synthetic clip (349 frames, 720x1280, 60 fps, MPEG-4, with its
+   mask, 3 modes) as a user runs it — ``vfxmodal modes`` in its own process — against 30 s and
+   against pyrtools' pyramid alone of the same frames (≥ 4x); then stage by stage in this process.
 3. With ``--fork``: the full 3336-frame 64 Hz fork clip, wall time and peak RSS (target < 4 GB).
 
 Figures drift ±30 % on shared machines: compare ratios from one run.
@@ -43,19 +44,34 @@ def wireman(folder: str) -> tuple[str, object]:
     return path, scene
 
 
-def bench_extraction(path: str, scene) -> None:
+def bench_extraction(path: str, scene, folder: str, pyrtools_frame_s: float | None) -> None:
+    """The whole process as a user runs it (``vfxmodal modes --mask --count 3``), then the same
+    analysis in this process, stage by stage, for the profile."""
+    import cv2
+
+    mask = os.path.join(folder, "mask.png")
+    cv2.imwrite(mask, (scene.mask > 0.5).astype(np.uint8) * 255)
+    out = os.path.join(folder, "modes.exr")
+    cmd = [sys.executable, "-m", "vfxmodal", "-q", "modes", path, "--fps", "60", "--mask", mask, "--count", "3"]
+    t = time.perf_counter()
+    subprocess.run([*cmd, "-o", out], check=True)
+    whole = time.perf_counter() - t
+    print(f"\n`vfxmodal modes --mask --count 3`, 349 frames 1280x720, whole process: {whole:.1f} s (target <= 30 s)")
+    if pyrtools_frame_s:
+        theirs = pyrtools_frame_s * scene.frames
+        print(
+            f"  pyrtools' pyramid alone of the same 349 frames: {theirs:.1f} s -> vfxmodal end to end is "
+            f"{theirs / whole:.1f}x faster (target >= 4x)"
+        )
     t0 = time.perf_counter()
     plate = Plate(path, fps=60.0)
     bank = compute_mode_bank(plate, mask=scene.mask)
     t1 = time.perf_counter()
-    peaks = select_peaks(bank, count=4)
+    peaks = select_peaks(bank, count=3)
     t2 = time.perf_counter()
     modes = extract_shapes(bank, peaks)
     t3 = time.perf_counter()
-    total = t3 - t0
-    print(
-        f"\nextraction of 349 frames 1280x720 (2 cores): {total:.1f} s total, target < 60 s ({60 / total:.2f}x margin)"
-    )
+    print(f"  in-process profile ({t3 - t0:.1f} s):")
     for k, v in bank.timings.items():
         if k == "shapes":
             continue
@@ -66,8 +82,13 @@ def bench_extraction(path: str, scene) -> None:
     print(f"  modes found: {found} Hz (true {', '.join(f'{f:g}' for f in scene.frequencies)})")
 
 
-def bench_pyramid(path: str, n: int = 5) -> None:
-    import pyrtools as pt
+def bench_pyramid(path: str, n: int = 20) -> float | None:
+    """Seconds per frame of pyrtools' pyramid (None without pyrtools), against ours."""
+    try:
+        import pyrtools as pt
+    except ImportError:
+        print("\npyrtools is not installed (pip install pyrtools): no baseline")
+        return None
 
     plate = Plate(path, fps=60.0, frames=f"1-{n}")
     frames = list(plate.iter_luma())
@@ -81,9 +102,10 @@ def bench_pyramid(path: str, n: int = 5) -> None:
     for f in frames:
         pt.pyramids.SteerablePyramidFreq(f.astype(np.float64), height=4, order=3, is_complex=True)
     theirs = (time.perf_counter() - t) / n
-    print("\ncomplex steerable pyramid, 4 levels x 4 orientations, 1280x720, one frame:")
+    print(f"\ncomplex steerable pyramid, 4 levels x 4 orientations, 1280x720, one frame ({n} timed):")
     print(f"  pyrtools SteerablePyramidFreq {1000 * theirs:7.1f} ms")
     print(f"  vfxmodal SteerablePyramid     {1000 * ours:7.1f} ms   -> {theirs / ours:.1f}x faster (target >= 5x)")
+    return theirs
 
 
 def bench_fork() -> None:
@@ -111,8 +133,8 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         path, scene = wireman(tmp)
-        bench_pyramid(path)
-        bench_extraction(path, scene)
+        theirs = bench_pyramid(path)
+        bench_extraction(path, scene, tmp, theirs)
     if args.fork:
         bench_fork()
     print(f"\npeak RSS of this process: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GB")
