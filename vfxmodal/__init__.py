@@ -15,7 +15,18 @@ from vfxmodal.errors import VfxmodalError  # noqa: E402
 from vfxmodal.io.mask import read_mask  # noqa: E402
 from vfxmodal.io.modefile import Mode, ModeSet, read_modes, write_modes  # noqa: E402
 from vfxmodal.io.plate import Plate, Roi  # noqa: E402
-from vfxmodal.math.extract import Analysis, ModeBank, compute_mode_bank, extract_modes, extract_shapes, select_peaks  # noqa: E402
+
+#: the analysis (and scipy.signal under it) is imported when first used, not by every command:
+#: ``vfxmodal render`` never needs it, and it was 1.5 s of each render's start-up
+_ANALYSIS = ("Analysis", "ModeBank", "compute_mode_bank", "extract_modes", "extract_shapes", "select_peaks")
+
+
+def __getattr__(name: str):
+    if name in _ANALYSIS:
+        from vfxmodal.math import extract
+
+        return getattr(extract, name)
+    raise AttributeError(f"module 'vfxmodal' has no attribute {name!r}")
 
 __all__ = [
     "Analysis",

@@ -26,7 +26,6 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from vfxmodal.errors import ParameterError, SelectionError
 from vfxmodal.math.shapes import mac, phase_collinearity
@@ -154,6 +153,8 @@ def candidate_peaks(
         Closest two candidates may be, Hz (default 3 bins; closer maxima within the multitaper's 4-bin
         bandwidth are one peak split by noise, and the shadow test merges them).
     """
+    import scipy.signal  # imported on use (start-up of commands that never pick peaks)
+
     from vfxmodal.math.spectra import TAPER_NW
 
     lo, hi = band_bins(freqs, fmin, fmax)

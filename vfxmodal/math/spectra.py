@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.fft
-import scipy.signal
 
 from vfxmodal.math.pyramid import WORKERS
 
@@ -27,6 +26,8 @@ def window(frames: int) -> np.ndarray:
     the short taper keeps that energy while its smooth ends still stop slow drift from leaking
     across the spectrum.
     """
+    import scipy.signal  # imported on use: half a second of every command's start-up otherwise
+
     return scipy.signal.windows.tukey(frames, TAPER, sym=False)
 
 
@@ -202,6 +203,8 @@ def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 409
     t, _, n = volume.shape
     f = t // 2 + 1
     chunk = block_pixels(t, chunk)
+    import scipy.signal
+
     tapers = scipy.signal.windows.dpss(t, TAPER_NW, TAPER_COUNT).astype(np.float32)
     edges = _floor_blocks(t)
     idx = np.flatnonzero(weights > 0)
