@@ -13,7 +13,7 @@ import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import Image
-from vfxmodal.math.synthesis import ModalBasis, forward_warp, sample_field, stmap, support
+from vfxmodal.math.synthesis import ModalBasis, sample_field, splat, stmap, support
 
 #: the layers a warp writes (EXR channel names)
 LAYERS = (
@@ -93,20 +93,27 @@ class Warp(NodeType):
         gain = np.float32(ctx.value("gain"))
         q = state.q(frame)
         d = basis.displacement(q) * gain
-        out, fwd, holes = forward_warp(rest, d)
-        # per-frame motion of the source pixel shown here: D is linear in q, so D(q') − D(q) = D(q' − q)
+        fwd, holes = splat(d)
+        # what each target pixel shows, read from its source in one pass: the colour, the source's
+        # motion to the next and the previous frame (D is linear in q: D(q') − D(q) is the step) and
+        # the matte
+        fields = [rest]
+        steps = [other in state.frames for other in (frame + 1, frame - 1)]
+        for other, known in zip((frame + 1, frame - 1), steps, strict=True):
+            if known:
+                fields.append(basis.displacement(state.q(other)) * np.float32(ctx.value("gain", other)) - d)
+        fields.append(matte[..., None])
+        sampled = sample_field(np.concatenate(fields, axis=2), fwd, holes)
+        out, alpha = sampled[..., :4], np.ascontiguousarray(sampled[..., -1])
         layers = {}
-        for name, other in (("forward", frame + 1), ("backward", frame - 1)):
-            if other in state.frames:
-                step = basis.displacement(state.q(other)) * np.float32(ctx.value("gain", other)) - d
-                motion = sample_field(step, fwd, holes)
-            else:
-                motion = np.zeros_like(fwd)
-            layers[f"{name}.u"], layers[f"{name}.v"] = motion[..., 0], -motion[..., 1]
+        at = 4
+        for name, known in zip(("forward", "backward"), steps, strict=True):
+            motion = sampled[..., at : at + 2] if known else np.zeros_like(fwd)
+            at += 2 * known
+            layers[f"{name}.u"], layers[f"{name}.v"] = np.ascontiguousarray(motion[..., 0]), -motion[..., 1]
         layers["displacement.x"], layers["displacement.y"] = fwd[..., 0], -fwd[..., 1]
         layers["stmap.u"], layers["stmap.v"] = stmap(fwd, holes)
         layers["holes.A"] = holes.astype(np.float32)
-        alpha = sample_field(matte, fwd, holes)
         layers["matte.A"] = alpha
         background = ctx.value("background")
         if background == "rest":

@@ -146,9 +146,14 @@ def forward_warp(image: np.ndarray, d: np.ndarray, still: float = 1e-3) -> tuple
     """
     if image.ndim == 2:
         image = image[:, :, None]
-    d = np.ascontiguousarray(d, np.float32)
-    fwd, holes = _splat(d, np.float32(still))
+    fwd, holes = splat(d, still)
     return _sample(np.ascontiguousarray(image, np.float32), fwd, holes), fwd, holes
+
+
+def splat(d: np.ndarray, still: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """The forward splat of :func:`forward_warp` alone: ``(forward, holes)``, to sample several
+    fields through at once with :func:`sample_field`."""
+    return _splat(np.ascontiguousarray(d, np.float32), np.float32(still))
 
 
 @numba.njit(cache=True, parallel=True)
