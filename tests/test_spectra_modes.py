@@ -124,3 +124,30 @@ def test_frequency_list_parsing():
     for bad in ("abc", "70-60", "-3", ""):
         with pytest.raises(ParameterError, match="freqs"):
             parse_frequency_list(bad)
+
+
+def test_a_long_clip_shows_a_randomly_kicked_resolved_mode_as_one_peak():
+    """16,384 frames at 1000 fps resolve a 230 Hz mode with 1 % damping into ~60 bins; kicked at
+    random its periodogram is ragged across them. Averaged over 4096-frame segments the detection
+    spectrum has one candidate on the resonance, near its frequency."""
+    from scipy.signal import lfilter
+
+    from vfxmodal.math.peaks import candidate_peaks
+
+    rng = np.random.default_rng(7)
+    t, n, fps, f0, zeta = 16384, 400, 1000.0, 230.0, 0.01
+    w = 2 * np.pi * f0 / fps
+    r = np.exp(-zeta * w)
+    kicks = (rng.random(t) < 2.0 / fps) * rng.standard_normal(t)
+    q = lfilter([1.0], [1.0, -2 * r * np.cos(w), r * r], kicks)
+    q /= np.abs(q).max()
+    vol = 0.01 * rng.standard_normal((t, 2, n)).astype(np.float32)
+    vol[:, 1, :40] += (0.3 * q)[:, None].astype(np.float32)
+    snr, floor = detection_spectrum(vol, np.ones(n))
+    freqs = frequency_axis(t, fps)
+    power = power_spectrum(vol, np.ones(n))
+    near = [p for p in candidate_peaks(freqs, snr, power, 200.0, 260.0) if abs(p.frequency - f0) < 10]
+    # measured: one candidate, 229.25 Hz, 20.8 dB over the floor (the whole-clip spectrum with block
+    # medians read 7.9 dB at best there: no candidate at all)
+    assert len(near) == 1 and abs(near[0].frequency - f0) < 1.0 and near[0].snr_db > 17
+    assert floor.shape == (32, n)

@@ -28,6 +28,7 @@ def __getattr__(name: str):
         return getattr(extract, name)
     raise AttributeError(f"module 'vfxmodal' has no attribute {name!r}")
 
+
 __all__ = [
     "Analysis",
     "Mode",

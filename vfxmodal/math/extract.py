@@ -347,8 +347,11 @@ def select_peaks(
             if not why:
                 trial = [(p, t) for p, t in chosen] + [(peak, test)]
                 fitted = _fit(bank, [(Peak(p.frequency, p.bin, p.power), t) for p, t in trial])[-1]
-                if not fitted.frequency_error <= bank.resolution:
-                    why = f"no stable pole (the fitted frequency wanders by ±{fitted.frequency_error:.2g} Hz)"
+                if not fitted.frequency_error <= _pole_tolerance(fitted, bank.resolution):
+                    why = (
+                        f"no stable pole (the fitted frequency wanders by ±{fitted.frequency_error:.2g} Hz; "
+                        f"damping {'' if fitted.damping_resolved else '<= '}{fitted.damping:.2g})"
+                    )
             if why:
                 log.info("not a mode: %.4g Hz (%.1f dB over the floor): %s", peak.frequency, peak.snr_db, why)
                 continue
@@ -363,6 +366,23 @@ def select_peaks(
         peak.mpc, peak.support = test.mpc, test.support
     _fit(bank, chosen)
     return sorted((p for p, _ in chosen), key=lambda p: p.frequency)
+
+
+#: most damping a mode may have for its resonance's own width to bound its pole (see _pole_tolerance)
+RESOLVED_POLE_DAMPING = 0.05
+
+
+def _pole_tolerance(peak: Peak, resolution: float) -> float:
+    """How far a mode's fitted frequency may wander (its jackknife error) for the pole to be stable.
+
+    A bin, or for a resolved, lightly damped mode (ξ ≤ 5 %) its half-power half-width ξ·f: a mode
+    driven at random over a long clip is located to a fraction of its own width, never to a bin (a
+    12,418-frame clip at 1000 fps: bins of 0.08 Hz, ±0.5 Hz for a 230 Hz mode 4.6 Hz wide). Noise
+    bumps fit as broad (ξ ≈ 0.1 over a ±10 % band) and keep the bin's tolerance.
+    """
+    if peak.damping_resolved and 0 < peak.damping <= RESOLVED_POLE_DAMPING:
+        return max(resolution, peak.damping * peak.frequency)
+    return resolution
 
 
 def _shape_test(bank: ModeBank, peak: Peak) -> ShapeTest:

@@ -261,11 +261,16 @@ def shadow_of(
     if strongest > 0 and candidate.power < strongest * 10 ** (-DYNAMIC_RANGE_DB / 10):
         return f"{10 * np.log10(strongest / max(candidate.power, 1e-300)):.0f} dB below the strongest mode"
     for peak, other in accepted:
-        if peak.power < candidate.power:
+        # the same shape within the band a mode's fit uses is the same resonance, whichever of its
+        # maxima is the stronger (a randomly driven, resolved mode's peak is ragged across its width)
+        near = abs(candidate.frequency - peak.frequency) <= max(5 * resolution, 0.1 * peak.frequency)
+        if peak.power < candidate.power and not near:
             continue
         m = mac(test.weighted, other.weighted)
         if m >= SHADOW_MAC:
             return f"its shape repeats the {peak.frequency:.4g} Hz mode's (MAC {m:.2f})"
+        if peak.power < candidate.power:
+            continue
         # share of the candidate's energy on the pixels where the stronger mode rises above its noise
         overlap = float(e[other.gain > 0].sum() / max(float(e.sum()), 1e-30))
         below = 10 * np.log10(peak.power / max(candidate.power, 1e-300))

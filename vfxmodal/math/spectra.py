@@ -174,7 +174,41 @@ def floor_at(medians: np.ndarray, frames: int, k: int) -> np.ndarray:
     return _interpolate_floor(medians, frames, np.array([k]))[0]
 
 
-def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+#: longest stretch of frames the detection spectrum transforms at once: a longer clip averages
+#: half-overlapping segments of this length (Welch), so that a lightly damped mode driven at random
+#: stands as one smooth peak instead of a ragged crown of noise maxima across its resonance
+DETECTION_SEGMENT = 4096
+
+
+#: blocks on each side over which a long clip's floor takes the lowest median
+FLOOR_REACH = 2
+
+
+def _lower_envelope(medians: np.ndarray) -> np.ndarray:
+    """Each block's floor as the lowest median within ±FLOOR_REACH blocks (B, n).
+
+    A long clip resolves a damped mode into many bins: a 230 Hz mode with 1 % damping is 4.6 Hz wide,
+    and its resonance fills the 15.6 Hz block it sits in, whose median then stands on the resonance
+    itself (a mode 30 times the noise read 7.9 dB). The neighbouring blocks see its skirts only."""
+    out = medians.copy()
+    for shift in range(1, FLOOR_REACH + 1):
+        out[shift:] = np.minimum(out[shift:], medians[:-shift])
+        out[:-shift] = np.minimum(out[:-shift], medians[shift:])
+    return out
+
+
+def segments(frames: int, length: int = DETECTION_SEGMENT) -> list[int]:
+    """Starts of the half-overlapping segments of ``length`` frames that cover ``frames`` (one when the
+    clip is no longer)."""
+    if frames <= length:
+        return [0]
+    starts = list(range(0, frames - length + 1, length // 2))
+    if starts[-1] + length < frames:
+        starts.append(frames - length)
+    return starts
+
+
+def detection_spectrum(volume, weights: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
     """Localised signal-to-noise spectrum: how far the pixels that move most at each frequency rise
     above their own noise floor.
 
@@ -182,14 +216,16 @@ def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 409
     bandwidth ``TAPER_NW`` bins: sidelobes below −40 dB, so a strong mode does not leak onto its
     neighbours' frequencies, and 12 degrees of freedom per bin, so a randomly kicked mode's peak does not
     wander or split), divided by that pixel's noise floor (the median of its spectrum over blocks of
-    ≥ 16 bins, interpolated). At each frequency the statistic is the mean ratio over the ``k``
+    ≥ 16 bins, interpolated). A clip longer than :data:`DETECTION_SEGMENT` frames averages the
+    estimate over half-overlapping segments of that length and the statistic is interpolated onto
+    the clip's own frequency axis. At each frequency the statistic is the mean ratio over the ``k``
     highest pixels of the mask (k = max(16, n/500)): a mode that moves 2 % of the frame stands as high
     as one that moves all of it, and a weak mode 20 dB under a strong one elsewhere in the image is
     not hidden by it, which a mean over the mask cannot give.
 
     Parameters
     ----------
-    volume : ndarray of float32, shape (T, C, N)
+    volume : ndarray or DiskVolume of float32, shape (T, C, N)
     weights : ndarray, shape (N,)
         Pixels with weight > 0 take part.
 
@@ -198,15 +234,18 @@ def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 409
     snr : ndarray of float64, shape (T // 2 + 1,)
         Ratio (linear) of the k most moving pixels' power to their floors.
     floor_medians : ndarray of float32, shape (B, N)
-        Per-pixel block medians of the multitaper power (px²), for later reference.
+        Per-pixel block medians of the multitaper power (px²), for later reference (the blocks
+        cover the same fractions of the band whatever the segment length).
     """
-    t, _, n = volume.shape
-    f = t // 2 + 1
-    chunk = block_pixels(t, chunk)
     import scipy.signal
 
-    tapers = scipy.signal.windows.dpss(t, TAPER_NW, TAPER_COUNT).astype(np.float32)
-    edges = _floor_blocks(t)
+    t, _, n = volume.shape
+    starts = segments(t)
+    seg = min(t, DETECTION_SEGMENT)
+    f = seg // 2 + 1
+    chunk = block_pixels(t, chunk)
+    tapers = scipy.signal.windows.dpss(seg, TAPER_NW, TAPER_COUNT).astype(np.float32)
+    edges = _floor_blocks(seg)
     idx = np.flatnonzero(weights > 0)
     k = max(1, min(len(idx), max(16, len(idx) // 500)))
     top = np.zeros((f, 0), np.float32)
@@ -214,15 +253,22 @@ def detection_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 409
     for start in range(0, len(idx), chunk):
         sel = idx[start : start + chunk]
         block = volume[:, :, sel].astype(np.float32)
-        block -= block.mean(axis=0, keepdims=True)
         power = np.zeros((f, len(sel)), np.float32)
-        for taper in tapers:
-            spec = scipy.fft.rfft(block * taper[:, None, None], axis=0, workers=WORKERS)
-            power += (spec.real**2 + spec.imag**2).sum(axis=1)
-        power /= len(tapers)
+        for s in starts:
+            part = block[s : s + seg]  # a view: its mean is removed in place
+            part -= part.mean(axis=0, keepdims=True)
+            for taper in tapers:
+                spec = scipy.fft.rfft(part * taper[:, None, None], axis=0, workers=WORKERS)
+                power += (spec.real**2 + spec.imag**2).sum(axis=1)
+        power /= len(tapers) * len(starts)
         med = np.stack([np.median(power[a:b], axis=0) for a, b in zip(edges[:-1], edges[1:], strict=True)])
+        if seg < t:
+            med = _lower_envelope(med)
         medians[:, sel] = med
-        ratio = power / _interpolate_floor(med, t, np.arange(f))
+        ratio = power / _interpolate_floor(med, seg, np.arange(f))
         both = np.concatenate([top, ratio], axis=1)
         top = np.partition(both, both.shape[1] - k, axis=1)[:, -k:] if both.shape[1] > k else both
-    return top.mean(axis=1).astype(np.float64), medians
+    snr = top.mean(axis=1).astype(np.float64)
+    if seg < t:
+        snr = np.interp(np.arange(t // 2 + 1) / t, np.arange(f) / seg, snr)
+    return snr, medians
