@@ -5,6 +5,7 @@ import os
 import numpy as np
 import pytest
 
+from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph.cache import DiskCache
 from vfxmodal.graph.kinds import Track
 from vfxmodal.io import volume as volume_module
@@ -58,3 +59,14 @@ def test_the_disk_cache_keeps_a_disk_volume_as_a_file_and_opens_it_again(tmp_pat
     back = cache.get("op", "k" * 40, "track")
     assert isinstance(back.points, DiskVolume) and np.array_equal(np.asarray(back.points), ref)
     assert isinstance(load(next(tmp_path.glob("op-*/0.npy"))), DiskVolume)
+
+
+def test_a_full_disk_is_one_clear_error_naming_the_folder(monkeypatch):
+    vol = DiskVolume.create((4, 2, 8))
+
+    def full(*args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(volume_module.os, "pwrite", full)
+    with pytest.raises(VfxmodalError, match="No space left on device.*TMPDIR"):
+        vol[0] = np.zeros((2, 8), np.float32)

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vfxmodal.errors import VfxmodalError
+
 
 class DiskVolume:
     """A float array in a ``.npy`` file that behaves, for slicing, like the array.
@@ -36,6 +38,7 @@ class DiskVolume:
 
     def __init__(self, path: str | os.PathLike, *, writable: bool = False) -> None:
         self.path = str(path)
+        self.folder = os.path.dirname(self.path)
         # unbuffered: reads and writes go through pread/pwrite on its descriptor
         self._file = open(path, "r+b" if writable else "rb", buffering=0)  # noqa: SIM115 (held for the volume's life)
         self.writable = writable
@@ -61,6 +64,7 @@ class DiskVolume:
         finally:
             os.unlink(path)
         volume.path = None
+        volume.folder = os.path.dirname(path)
         return volume
 
     # --- the array's look --------------------------------------------------------------------
@@ -132,8 +136,14 @@ class DiskVolume:
             row = self.size // self.shape[0] * self.dtype.itemsize
             view = memoryview(block).cast("B")
             done = 0
-            while done < len(view):
-                done += os.pwrite(self._file.fileno(), view[done:], self._offset + frames.start * row + done)
+            try:
+                while done < len(view):
+                    done += os.pwrite(self._file.fileno(), view[done:], self._offset + frames.start * row + done)
+            except OSError as exc:  # a full disk: the user's to fix, not a bug
+                raise VfxmodalError(
+                    f"cannot write the {self.nbytes / 2**20:.0f} MB displacement volume to {self.folder} "
+                    f"({exc.strerror}); free space there or point TMPDIR at a disk that has it"
+                ) from None
             return
         mm = self._map("r+")
         mm[key] = value
