@@ -13,7 +13,7 @@ import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import Image
-from vfxmodal.math.synthesis import ModalBasis, sample_field, splat, stmap, support
+from vfxmodal.math.synthesis import ModalBasis, Motion, sample_field, splat, stmap, support
 
 #: the layers a warp writes (EXR channel names)
 LAYERS = (
@@ -90,9 +90,12 @@ class Warp(NodeType):
             lambda: _matte(matte_path, clip) if matte_path else support(basis.shapes),
         )
         state, frame = ctx.input("state"), ctx.frame
+        # D at this frame and its neighbours, eight frames per pass over the basis (kept between frames)
+        motion = ctx.memo(
+            ("motion", ctx.input_hash("modes"), ctx.input_hash("state"), size), lambda: Motion(basis, state)
+        )
         gain = np.float32(ctx.value("gain"))
-        q = state.q(frame)
-        d = basis.displacement(q) * gain
+        d = motion.at(frame) * gain
         fwd, holes = splat(d)
         # what each target pixel shows, read from its source in one pass: the colour, the source's
         # motion to the next and the previous frame (D is linear in q: D(q') − D(q) is the step) and
@@ -101,16 +104,16 @@ class Warp(NodeType):
         steps = [other in state.frames for other in (frame + 1, frame - 1)]
         for other, known in zip((frame + 1, frame - 1), steps, strict=True):
             if known:
-                fields.append(basis.displacement(state.q(other)) * np.float32(ctx.value("gain", other)) - d)
+                fields.append(motion.at(other) * np.float32(ctx.value("gain", other)) - d)
         fields.append(matte[..., None])
         sampled = sample_field(np.concatenate(fields, axis=2), fwd, holes)
         out, alpha = sampled[..., :4], np.ascontiguousarray(sampled[..., -1])
         layers = {}
         at = 4
         for name, known in zip(("forward", "backward"), steps, strict=True):
-            motion = sampled[..., at : at + 2] if known else np.zeros_like(fwd)
+            step = sampled[..., at : at + 2] if known else np.zeros_like(fwd)
             at += 2 * known
-            layers[f"{name}.u"], layers[f"{name}.v"] = np.ascontiguousarray(motion[..., 0]), -motion[..., 1]
+            layers[f"{name}.u"], layers[f"{name}.v"] = np.ascontiguousarray(step[..., 0]), -step[..., 1]
         layers["displacement.x"], layers["displacement.y"] = fwd[..., 0], -fwd[..., 1]
         layers["stmap.u"], layers["stmap.v"] = stmap(fwd, holes)
         layers["holes.A"] = holes.astype(np.float32)

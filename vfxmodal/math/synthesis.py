@@ -1,12 +1,15 @@
 """Synthesis (paper §4.6): the displacement field of a modal state and the warp of the rest frame.
 
-D(t) = Σ Re{φᵢ qᵢ(t)} (Eq. 18) is one float32 matrix-vector product over modes. The rest frame is warped
-forward: every source pixel lands at p + D(p); where two land on one target pixel, the one that
-moves more wins (the paper's depth culling, larger screen motion ≈ closer to the camera); target
-pixels nothing lands on are holes (disocclusions), to be inpainted.
+D(t) = Σ Re{φᵢ qᵢ(t)} (Eq. 18) is a float32 product of the basis with up to eight modal states at
+once. The rest frame is warped forward: every source pixel lands at p + D(p); where two land on one
+target pixel, the one that moves more wins (the paper's depth culling, larger screen motion ≈ closer
+to the camera); target pixels nothing lands on are holes (disocclusions), to be inpainted.
 """
 
 from __future__ import annotations
+
+import threading
+from collections import OrderedDict
 
 import cv2
 import numba
@@ -16,9 +19,20 @@ from vfxmodal.errors import ParameterError
 from vfxmodal.graph.kinds import ModeSet
 from vfxmodal.io.plate import Roi
 
+#: displacement values per block of the basis (pixels × 2)
+BLOCK = 2048
+#: modal states combined per pass over the basis
+LANES = 8
+
 
 class ModalBasis:
-    """Mode shapes laid out for fast synthesis: a (H·W·2, 2K) float32 matrix [Re φ, Im φ].
+    """Mode shapes laid out for fast synthesis.
+
+    The 2K real coefficients [Re φ, −Im φ] of every displacement value (H·W·2 of them) are stored
+    mode-major in blocks of :data:`BLOCK` values, and only the blocks some mode moves: pixels off the
+    object cost neither memory nor time. D(t) is computed for up to :data:`LANES` modal states per
+    pass over the basis (:meth:`displacements`): a render that reads the basis once per eight frames
+    is bounded by arithmetic, not by memory.
 
     Parameters
     ----------
@@ -35,17 +49,47 @@ class ModalBasis:
             shapes = _to_plate(shapes, modeset, size)
         self.count = k
         self.shape = shapes.shape[1:3]
-        flat = shapes.reshape(k, -1)
-        # pixel-major: the 2K coefficients of each value are contiguous
-        self.matrix = np.ascontiguousarray(np.concatenate([flat.real, flat.imag]).T, np.float32)
         self.frequencies = modeset.frequencies
         self.dampings = np.array([m.damping for m in modeset.modes])
         self.shapes = shapes
+        flat = shapes.reshape(k, -1)
+        self.values = flat.shape[1]  # H·W·2
+        rows = -(-2 * k // 4) * 4  # coefficients, padded to the kernel's 4-row steps
+        nblocks = -(-self.values // BLOCK)
+        coef = np.zeros((rows, nblocks * BLOCK), np.float32)
+        coef[:k, : self.values] = flat.real
+        coef[k : 2 * k, : self.values] = flat.imag
+        blocks = coef.reshape(rows, nblocks, BLOCK)
+        moving = np.flatnonzero(np.any(blocks != 0, axis=(0, 2)))
+        #: (moving blocks, rows, BLOCK) float32, and where each block lies
+        self.blocks = np.ascontiguousarray(blocks[:, moving].transpose(1, 0, 2))
+        self.block_index = moving.astype(np.int64)
+        self.nblocks = nblocks
+        self.rows = rows
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the stored basis (what one pass of :meth:`displacements` reads)."""
+        return self.blocks.nbytes
 
     def displacement(self, q: np.ndarray) -> np.ndarray:
         """D = Σ Re{φᵢ qᵢ} for complex modal coordinates q (K,): float32 (H, W, 2) in pixels."""
-        c = np.concatenate([q.real, -q.imag]).astype(np.float32)
-        return _combine(self.matrix, c).reshape(*self.shape, 2)
+        return self.displacements(np.asarray(q)[None])[0]
+
+    def displacements(self, qs: np.ndarray) -> np.ndarray:
+        """D for several modal states at once, float32 (N, H, W, 2) in pixels, from qs (N, K) complex.
+
+        Each D is bit for bit the same whichever states it is computed with, so renders split into
+        chunks equal serial ones.
+        """
+        qs = np.asarray(qs)
+        n, k = qs.shape[0], self.count
+        c = np.zeros((-(-n // 4) * 4, self.rows), np.float32)
+        c[:n, :k], c[:n, k : 2 * k] = qs.real, -qs.imag
+        out = np.zeros((n, self.nblocks * BLOCK), np.float32)  # blocks no mode moves stay zero
+        for first in range(0, n, LANES):
+            _combine(self.blocks, self.block_index, c[first : first + LANES], out[first : first + LANES])
+        return out[:, : self.values].reshape(n, *self.shape, 2)
 
     def at(self, x: float, y: float) -> np.ndarray:
         """Shapes at a sub-pixel point (bilinear): complex (K, 2) of x, y displacement per mode."""
@@ -74,25 +118,89 @@ class ModalBasis:
         return value
 
 
+class Motion:
+    """D(q(frame)) of a simulated trajectory frame by frame, computed up to :data:`LANES` frames per
+    pass over the basis and kept for the neighbouring frames a render asks for next.
+
+    A warp reads D at its frame and the frames either side (its motion layers), so a render in frame
+    order computes each D once, eight frames to one read of the basis. Each D is the same bit for bit
+    whichever frames are computed with it (:meth:`ModalBasis.displacements`).
+
+    Parameters
+    ----------
+    basis : ModalBasis
+    trajectory : Trajectory
+        Anything with ``frames`` (list of int) and ``q(frame)`` (complex (K,)).
+    keep : int
+        Fields kept (least recently used go first).
+    """
+
+    def __init__(self, basis: ModalBasis, trajectory, *, keep: int = 2 * LANES) -> None:
+        self.basis, self.trajectory, self.keep = basis, trajectory, keep
+        self._index = {f: i for i, f in enumerate(trajectory.frames)}
+        self._fields: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def at(self, frame: int) -> np.ndarray:
+        """D at a simulated shot frame: float32 (H, W, 2) in pixels, read-only."""
+        with self._lock:
+            if frame not in self._fields:
+                self._compute(frame)
+            self._fields.move_to_end(frame)
+            return self._fields[frame]
+
+    def _compute(self, frame: int) -> None:
+        frames = self.trajectory.frames
+        i = self._index.get(frame)
+        if i is None:
+            raise ValueError(f"frame {frame} was not simulated")
+        if i > 0 and frames[i - 1] not in self._fields:
+            i -= 1  # the frame before is asked for too (the backward motion)
+        batch = [f for f in frames[i : i + LANES] if f not in self._fields]
+        fields = self.basis.displacements(np.stack([self.trajectory.q(f) for f in batch]))
+        fields.setflags(write=False)
+        for f, d in zip(batch, fields, strict=True):
+            self._fields[f] = d
+        while len(self._fields) > max(self.keep, len(batch)):
+            self._fields.popitem(last=False)
+
+
 #: how far (px) a force point off every shape's support looks for the object it touches
 CONTACT_RADIUS = 6
 
 
-@numba.njit(cache=True, parallel=True, fastmath={"reassoc", "contract"})  # no "nsz": keep -0 vs +0 exact
-def _combine(a: np.ndarray, c: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """a @ c for a pixel-major (P, 2K) float32 basis, on numba's threads.
+@numba.njit(cache=True, parallel=True, fastmath={"contract"})
+def _combine(blocks: np.ndarray, where: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """out[v, block] = Σ_k c[v, k] · blocks[b, k] for the stored blocks and the states v.
 
-    As fast as OpenBLAS's sgemv alone, but OpenBLAS threads left spinning after a call took a core
-    from the parallel warp and cost ~40 % of a frame (24 vs 16 frames/s at 720p, 34 modes).
+    ``c`` has a multiple of 4 states (zero-padded) and ``out`` at most as many rows. Pixels are the
+    vector lanes and each step reads four basis rows once for four states, so one pass of the basis
+    serves up to :data:`LANES` frames (a pixel-major dot product per value, one state per pass, was
+    3-4x slower at 720p, 34 modes). Each value's sum is one fixed chain over k, the same for every
+    state and every batch: deterministic whatever frames are computed together.
     """
-    n, rows = a.shape
-    out = np.empty(n, np.float32)
-    for p in numba.prange(n):
-        acc = np.float32(0)
-        for k in range(rows):
-            acc += a[p, k] * c[k]
-        out[p] = acc
-    return out
+    nb, rows, block = blocks.shape
+    nv, used = c.shape[0], out.shape[0]
+    for b in numba.prange(nb):
+        blk = blocks[b]
+        at = where[b] * block
+        acc = np.zeros((nv, block), np.float32)
+        for k in range(0, rows, 4):
+            r0, r1, r2, r3 = blk[k], blk[k + 1], blk[k + 2], blk[k + 3]
+            for v in range(0, nv, 4):
+                c00, c01, c02, c03 = c[v, k], c[v, k + 1], c[v, k + 2], c[v, k + 3]
+                c10, c11, c12, c13 = c[v + 1, k], c[v + 1, k + 1], c[v + 1, k + 2], c[v + 1, k + 3]
+                c20, c21, c22, c23 = c[v + 2, k], c[v + 2, k + 1], c[v + 2, k + 2], c[v + 2, k + 3]
+                c30, c31, c32, c33 = c[v + 3, k], c[v + 3, k + 1], c[v + 3, k + 2], c[v + 3, k + 3]
+                o0, o1, o2, o3 = acc[v], acc[v + 1], acc[v + 2], acc[v + 3]
+                for j in range(block):
+                    a0, a1, a2, a3 = r0[j], r1[j], r2[j], r3[j]
+                    o0[j] += c00 * a0 + c01 * a1 + c02 * a2 + c03 * a3
+                    o1[j] += c10 * a0 + c11 * a1 + c12 * a2 + c13 * a3
+                    o2[j] += c20 * a0 + c21 * a1 + c22 * a2 + c23 * a3
+                    o3[j] += c30 * a0 + c31 * a1 + c32 * a2 + c33 * a3
+        for v in range(used):
+            out[v, at : at + block] = acc[v]
 
 
 def _to_plate(shapes: np.ndarray, modeset: ModeSet, size: tuple[int, int]) -> np.ndarray:
@@ -160,67 +268,74 @@ def splat(d: np.ndarray, still: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
 def _splat(d: np.ndarray, still: np.float32):  # pragma: no cover - compiled
     """Z-buffered splat: the displacement of the winning source at every target, and the holes.
 
-    The source rows are split into bands splatted in parallel into their own z-buffers, then merged
-    keeping the larger |D| (ties: the later band), which is exactly the sequential raster-order result.
+    A source's priority is one int64 key, the bits of its |D| (non-negative floats order as their
+    bits) above its raster index, so "larger |D| wins, ties go to the later source" is a single
+    max. The source rows are split into bands splatted in parallel into their own key buffers, and
+    the merge takes the largest key: exactly the sequential raster-order result.
     """
     h, w = d.shape[0], d.shape[1]
     mag = np.empty((h, w), np.float32)
-    holes = np.empty((h, w), np.bool_)
     for y in numba.prange(h):
         for x in range(w):
-            m = np.float32(np.sqrt(d[y, x, 0] * d[y, x, 0] + d[y, x, 1] * d[y, x, 1]))
-            mag[y, x] = m
-            holes[y, x] = m >= still  # moved away: a hole unless something lands here
+            mag[y, x] = np.float32(np.sqrt(d[y, x, 0] * d[y, x, 0] + d[y, x, 1] * d[y, x, 1]))
+    bits = mag.view(np.int32)
     bands = 2
-    zbuf = np.full((bands, h, w), -1.0, np.float32)  # still pixels keep their place at priority −1
-    land = np.zeros((bands, h, w, 2), np.float32)
+    keys = np.empty((bands, h, w), np.int64)  # 0: nothing landed (still pixels keep their place)
+    for row in numba.prange(bands * h):
+        keys[row // h, row % h, :] = 0
     for band in numba.prange(bands):
         for y in range(band * h // bands, (band + 1) * h // bands):
             for x in range(w):
-                m = mag[y, x]
-                if m < still:
+                if mag[y, x] < still:
                     continue
-                dx, dy = d[y, x, 0], d[y, x, 1]
-                x0, y0 = int(np.floor(x + dx)), int(np.floor(y + dy))
+                key = (np.int64(bits[y, x]) << 32) | np.int64(y * w + x)
+                x0, y0 = int(np.floor(x + d[y, x, 0])), int(np.floor(y + d[y, x, 1]))
                 for ty in range(max(y0, 0), min(y0 + 2, h)):
                     for tx in range(max(x0, 0), min(x0 + 2, w)):
-                        if m >= zbuf[band, ty, tx]:  # ties: the later source in raster order
-                            zbuf[band, ty, tx] = m
-                            land[band, ty, tx, 0] = dx
-                            land[band, ty, tx, 1] = dy
-    fwd = np.zeros((h, w, 2), np.float32)
+                        if key > keys[band, ty, tx]:
+                            keys[band, ty, tx] = key
+    fwd = np.empty((h, w, 2), np.float32)
+    holes = np.empty((h, w), np.bool_)
     for y in numba.prange(h):
         for x in range(w):
-            best = -1
-            z = np.float32(-1.0)
-            for band in range(bands):
-                if zbuf[band, y, x] >= 0 and zbuf[band, y, x] >= z:
-                    z = zbuf[band, y, x]
-                    best = band
-            if best >= 0:
-                fwd[y, x, 0] = land[best, y, x, 0]
-                fwd[y, x, 1] = land[best, y, x, 1]
+            key = keys[0, y, x]
+            for band in range(1, bands):
+                key = max(key, keys[band, y, x])
+            if key > 0:
+                src = key & 0xFFFFFFFF
+                fwd[y, x, 0] = d[src // w, src % w, 0]
+                fwd[y, x, 1] = d[src // w, src % w, 1]
                 holes[y, x] = False
+            else:
+                fwd[y, x, 0] = 0
+                fwd[y, x, 1] = 0
+                holes[y, x] = mag[y, x] >= still  # moved away and nothing landed: a hole
     return fwd, holes
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath={"contract"})
 def _sample(image: np.ndarray, fwd: np.ndarray, holes: np.ndarray):  # pragma: no cover - compiled
     """Bilinear sample of the rest image at target − forward (edges repeated); zero in holes."""
     h, w, c = image.shape
-    out = np.zeros((h, w, c), np.float32)
+    out = np.empty((h, w, c), np.float32)
+    src = image.reshape(h * w, c)
+    dst = out.reshape(h * w, c)
     for y in numba.prange(h):
         for x in range(w):
+            i = y * w + x
             if holes[y, x]:
+                dst[i, :] = 0
                 continue
-            sx = min(max(x - fwd[y, x, 0], 0.0), w - 1.0)
-            sy = min(max(y - fwd[y, x, 1], 0.0), h - 1.0)
+            # the source position in float64 (float32 loses 1e-4 px at x ~ 1000), the weights in float32
+            sx = min(max(x - np.float64(fwd[y, x, 0]), 0.0), w - 1.0)
+            sy = min(max(y - np.float64(fwd[y, x, 1]), 0.0), h - 1.0)
             x0, y0 = min(int(sx), w - 2), min(int(sy), h - 2)
-            ax, ay = sx - x0, sy - y0
+            ax, ay = np.float32(sx - x0), np.float32(sy - y0)
+            w00, w01 = (1 - ax) * (1 - ay), ax * (1 - ay)
+            w10, w11 = (1 - ax) * ay, ax * ay
+            j = y0 * w + x0
             for k in range(c):
-                top = image[y0, x0, k] * (1 - ax) + image[y0, x0 + 1, k] * ax
-                bot = image[y0 + 1, x0, k] * (1 - ax) + image[y0 + 1, x0 + 1, k] * ax
-                out[y, x, k] = top * (1 - ay) + bot * ay
+                dst[i, k] = src[j, k] * w00 + src[j + 1, k] * w01 + src[j + w, k] * w10 + src[j + w + 1, k] * w11
     return out
 
 
