@@ -1,7 +1,9 @@
 """Render throughput at 720p: ``python benchmarks/bench_render.py``.
 
 For 6 and 34 modes (smooth random complex shapes over the whole 1280x720 frame, so every pixel
-moves): synthesis D(t) = Σ Re{φq} and the forward warp per frame, then a whole render through the
+moves): synthesis D(t) = Σ Re{φq} as a render computes it (eight frames per pass over the basis),
+against a plain numpy product of the pixel-major basis with one state per frame, and the forward
+warp per frame, then a whole render through the
 graph (simulate → warp → write RGBA half + forward.u/v + holes float, ZIP) against the EXR writer's
 own speed on the same channels and compression, all in this process.
 """
@@ -19,7 +21,7 @@ from vfxmodal.graph.render_loop import render
 from vfxmodal.graph.shot import load_shot
 from vfxmodal.io.exr import exr_channels, write_exr
 from vfxmodal.io.modefile import Mode, ModeSet, write_modes
-from vfxmodal.math.synthesis import ModalBasis, forward_warp
+from vfxmodal.math.synthesis import LANES, ModalBasis, Motion, forward_warp
 
 H, W, FRAMES = 720, 1280, 24
 
@@ -36,6 +38,16 @@ nodes:
   warp: {{op: warp, inputs: {{image: plate, modes: modes, state: sim}}}}
   out: {{op: write, inputs: {{image: warp}}, params: {{path: out/b.####.exr}}}}
 """
+
+
+class _Trajectory:
+    """Random modal states at frames 0..FRAMES-1 (what Motion reads of a simulation)."""
+
+    def __init__(self, qs: np.ndarray) -> None:
+        self.qs, self.frames = qs, list(range(len(qs)))
+
+    def q(self, frame: int) -> np.ndarray:
+        return self.qs[frame]
 
 
 def shapes(k: int, rng: np.random.Generator) -> list[Mode]:
@@ -57,24 +69,36 @@ def main() -> None:
     for k in (6, 34):
         modeset = ModeSet(shapes(k, rng), fps=24)
         basis = ModalBasis(modeset)
-        qs = [(rng.standard_normal(k) + 1j * rng.standard_normal(k)) * 0.5 for _ in range(FRAMES)]
+        qs = (rng.standard_normal((FRAMES, k)) + 1j * rng.standard_normal((FRAMES, k))) * 0.5
+        traj = _Trajectory(qs)
+        # the baseline: a plain numpy product of the pixel-major basis with one state per frame
+        flat = modeset.stacked().reshape(k, -1)
+        matrix = np.ascontiguousarray(np.concatenate([flat.real, flat.imag]).T, np.float32)
         forward_warp(rest, basis.displacement(qs[0]))  # warm-up (compiled kernels load)
-        synth = warp = 0.0
-        for q in qs:  # frame by frame, as a render does
+        plain = 0.0
+        for q in qs:
             t0 = time.perf_counter()
-            d = basis.displacement(q)
-            t1 = time.perf_counter()
-            forward_warp(rest, d)
-            synth += t1 - t0
-            warp += time.perf_counter() - t1
-        synth, warp = synth / FRAMES, warp / FRAMES
+            (matrix @ np.concatenate([q.real, -q.imag]).astype(np.float32)).reshape(H, W, 2)
+            plain += time.perf_counter() - t0
+        for _lap in range(2):  # the first lap warms the threads and the allocator up; the second counts
+            synth = warp = 0.0
+            motion = Motion(basis, traj)
+            for f in traj.frames:  # frame by frame, as a render does (8 frames per pass over the basis)
+                t0 = time.perf_counter()
+                d = motion.at(f)
+                t1 = time.perf_counter()
+                forward_warp(rest, d)
+                synth += t1 - t0
+                warp += time.perf_counter() - t1
+        plain, synth, warp = plain / FRAMES, synth / FRAMES, warp / FRAMES
         print(f"\n{k} modes, {W}x{H}:")
+        print(f"  numpy, one state per product (baseline)    {1000 * plain:6.1f} ms/frame")
         print(
-            f"  D(t) = Σ Re{{φq}} (float32 matrix product)  {1000 * synth:6.1f} ms/frame "
-            f"({basis.matrix.nbytes / synth / 1e9:.1f} GB/s)"
+            f"  D(t) = Σ Re{{φq}}, {LANES} frames per pass       {1000 * synth:6.1f} ms/frame "
+            f"({plain / synth:.1f}x the baseline; basis {basis.nbytes / 1e6:.0f} MB)"
         )
         print(f"  forward warp (z-splat + bilinear sample)   {1000 * warp:6.1f} ms/frame")
-        print(f"  synthesis + warp                           {1 / (synth + warp):6.1f} frames/s (target >= 30)")
+        print(f"  synthesis + warp                           {1 / (synth + warp):6.1f} frames/s (target >= 60)")
 
         with tempfile.TemporaryDirectory() as tmp:
             root = Path(tmp)

@@ -5,7 +5,7 @@ import pytest
 
 from vfxmodal.graph.kinds import Trajectory
 from vfxmodal.io.modefile import Mode, ModeSet
-from vfxmodal.math.synthesis import BLOCK, LANES, ModalBasis, Motion, forward_warp, splat
+from vfxmodal.math.synthesis import BLOCK, LANES, ModalBasis, Motion, forward_warp, inpaint, splat
 
 
 def _modes(k: int, h: int, w: int, rng: np.random.Generator, *, where=None) -> ModeSet:
@@ -122,3 +122,30 @@ def test_forward_warp_reads_the_source_at_float64_positions():
     truth = (1 - (src - x0)) * image[0, x0, 0] + (src - x0) * image[0, x0 + 1, 0]
     assert not holes[:, 2:-2].any()
     assert np.abs(out[:, 2:-2, 0] - truth).max() < 1e-6  # measured 5.9e-8; float32 positions: 8.2e-5
+
+
+@pytest.mark.parametrize("method", ["telea", "ns"])
+@pytest.mark.parametrize("radius", [1.0, 3.0, 7.5])
+def test_inpainting_around_the_holes_fills_them_as_the_whole_frame_would(method, radius):
+    """The fill works on the holes' bounding box plus a margin; OpenCV on the whole frame is the truth
+    (a box without the margin differed by 4e-5; with it: 0)."""
+    import cv2
+
+    rng = np.random.default_rng(int(radius * 10))
+    h, w = 120, 200
+    y, x = np.mgrid[0:h, 0:w]
+    img = np.dstack([0.5 + 0.4 * np.sin(x / 7.0 + c) * np.cos(y / 9.0) for c in range(4)]).astype(np.float32)
+    img += rng.normal(0, 0.02, img.shape).astype(np.float32)
+    holes = np.zeros((h, w), bool)
+    holes[50:66, 120:150] = True  # a disocclusion behind a moving edge
+    holes[30, 60] = True
+    out = inpaint(img, holes, method, radius)
+    known = ~holes
+    for c in range(4):
+        plane = img[:, :, c]
+        lo, hi = float(plane[known].min()), float(plane[known].max())
+        enc = np.clip(np.rint((plane - lo) * 65535.0 / (hi - lo)), 0, 65535).astype(np.uint16)
+        flag = cv2.INPAINT_TELEA if method == "telea" else cv2.INPAINT_NS
+        whole = cv2.inpaint(enc, holes.astype(np.uint8), radius, flag).astype(np.float32) / (65535.0 / (hi - lo)) + lo
+        assert np.array_equal(out[:, :, c][holes], whole[holes])
+        assert np.array_equal(out[:, :, c][known], plane[known])

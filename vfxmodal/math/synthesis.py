@@ -388,15 +388,30 @@ def inpaint(
     flags = {"telea": cv2.INPAINT_TELEA, "ns": cv2.INPAINT_NS}
     if method not in flags:
         raise ParameterError(f"method: expected telea, ns or clean, got {method!r}")
-    mask = holes.astype(np.uint8)
+    # OpenCV fills from the known pixels within ``radius`` of the front it marches in from the
+    # holes' edge, so the holes' bounding box with a margin gives the same fill as the whole frame
+    # (tested) at the cost of the holes, not of the frame
+    ys, xs = np.nonzero(holes.any(axis=1))[0], np.nonzero(holes.any(axis=0))[0]
+    margin = int(np.ceil(radius)) + INPAINT_MARGIN
+    y0, y1 = max(0, ys[0] - margin), min(holes.shape[0], ys[-1] + margin + 1)
+    x0, x1 = max(0, xs[0] - margin), min(holes.shape[1], xs[-1] + margin + 1)
+    box = holes[y0:y1, x0:x1]
+    mask = box.astype(np.uint8)
     out = rgba.copy()
     known = ~holes
     for c in range(rgba.shape[2]):
         # OpenCV's Telea gives garbage on float32 planes, so fill a 16-bit encoding of each channel's range
         plane = rgba[:, :, c]
-        lo, hi = (float(plane[known].min()), float(plane[known].max())) if known.any() else (0.0, 1.0)
+        lo = float(plane.min(where=known, initial=np.inf))
+        hi = float(plane.max(where=known, initial=-np.inf))
+        if not np.isfinite(lo):  # nothing known
+            lo, hi = 0.0, 1.0
         scale = 65535.0 / (hi - lo) if hi > lo else 0.0
-        enc = np.clip(np.rint((plane - lo) * scale), 0, 65535).astype(np.uint16)
+        enc = np.clip(np.rint((plane[y0:y1, x0:x1] - lo) * scale), 0, 65535).astype(np.uint16)
         filled = cv2.inpaint(enc, mask, radius, flags[method]).astype(np.float32)
-        out[:, :, c][holes] = (filled[holes] / scale + lo) if scale else lo
+        out[y0:y1, x0:x1, c][box] = (filled[box] / scale + lo) if scale else lo
     return out
+
+
+#: pixels past the inpainting radius kept around the holes (OpenCV's own border and rounding)
+INPAINT_MARGIN = 4
