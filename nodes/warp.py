@@ -13,21 +13,10 @@ import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import Image
-from vfxmodal.math.synthesis import ModalBasis, Motion, sample_field, splat, stmap, support
+from vfxmodal.math.synthesis import ELEMENT_PLANES, ModalBasis, Motion, element, sample_field, splat, support
 
 #: the layers a warp writes (EXR channel names)
-LAYERS = (
-    "forward.u",
-    "forward.v",
-    "backward.u",
-    "backward.v",
-    "displacement.x",
-    "displacement.y",
-    "stmap.u",
-    "stmap.v",
-    "holes.A",
-    "matte.A",
-)
+LAYERS = ELEMENT_PLANES
 
 
 class Warp(NodeType):
@@ -107,26 +96,10 @@ class Warp(NodeType):
                 fields.append(motion.at(other) * np.float32(ctx.value("gain", other)) - d)
         fields.append(matte[..., None])
         sampled = sample_field(np.concatenate(fields, axis=2), fwd, holes)
-        out, alpha = sampled[..., :4], np.ascontiguousarray(sampled[..., -1])
-        layers = {}
-        at = 4
-        for name, known in zip(("forward", "backward"), steps, strict=True):
-            step = sampled[..., at : at + 2] if known else np.zeros_like(fwd)
-            at += 2 * known
-            layers[f"{name}.u"], layers[f"{name}.v"] = np.ascontiguousarray(step[..., 0]), -step[..., 1]
-        layers["displacement.x"], layers["displacement.y"] = fwd[..., 0], -fwd[..., 1]
-        layers["stmap.u"], layers["stmap.v"] = stmap(fwd, holes)
-        layers["holes.A"] = holes.astype(np.float32)
-        layers["matte.A"] = alpha
         background = ctx.value("background")
-        if background == "rest":
-            rgba = out
-        else:
-            rgba = out * alpha[..., None]
-            if background == "plate":
-                live = clip.rgba(_plate_frame(clip, frame))
-                rgba = rgba + live * (1 - alpha[..., None])
-        return Image(np.ascontiguousarray(rgba, np.float32), {k: layers[k] for k in LAYERS})
+        live = clip.rgba(_plate_frame(clip, frame)) if background == "plate" else None
+        rgba, planes = element(sampled, fwd, holes, live, forward=steps[0], backward=steps[1], background=background)
+        return Image(rgba, dict(zip(LAYERS, planes, strict=True)))
 
 
 def reference_frame(modes, plate) -> int:

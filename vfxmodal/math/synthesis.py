@@ -284,16 +284,22 @@ def _splat(d: np.ndarray, still: np.float32):  # pragma: no cover - compiled
     for row in numba.prange(bands * h):
         keys[row // h, row % h, :] = 0
     for band in numba.prange(bands):
+        kb = keys[band]
         for y in range(band * h // bands, (band + 1) * h // bands):
             for x in range(w):
                 if mag[y, x] < still:
                     continue
                 key = (np.int64(bits[y, x]) << 32) | np.int64(y * w + x)
                 x0, y0 = int(np.floor(x + d[y, x, 0])), int(np.floor(y + d[y, x, 1]))
-                for ty in range(max(y0, 0), min(y0 + 2, h)):
-                    for tx in range(max(x0, 0), min(x0 + 2, w)):
-                        if key > keys[band, ty, tx]:
-                            keys[band, ty, tx] = key
+                if 0 <= x0 and x0 + 1 < w and 0 <= y0 and y0 + 1 < h:  # inside: four stores, no branches
+                    kb[y0, x0] = max(kb[y0, x0], key)
+                    kb[y0, x0 + 1] = max(kb[y0, x0 + 1], key)
+                    kb[y0 + 1, x0] = max(kb[y0 + 1, x0], key)
+                    kb[y0 + 1, x0 + 1] = max(kb[y0 + 1, x0 + 1], key)
+                else:
+                    for ty in range(max(y0, 0), min(y0 + 2, h)):
+                        for tx in range(max(x0, 0), min(x0 + 2, w)):
+                            kb[ty, tx] = max(kb[ty, tx], key)
     fwd = np.empty((h, w, 2), np.float32)
     holes = np.empty((h, w), np.bool_)
     for y in numba.prange(h):
@@ -350,19 +356,109 @@ def sample_field(field: np.ndarray, fwd: np.ndarray, holes: np.ndarray) -> np.nd
     return _sample(np.ascontiguousarray(field, np.float32), fwd, holes)
 
 
-def stmap(fwd: np.ndarray, holes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Nuke's STMap of a warp: the normalised source position of each target pixel.
+#: the planes :func:`element` returns, in order (EXR layer names; px, x right, y up)
+ELEMENT_PLANES = (
+    "forward.u",
+    "forward.v",
+    "backward.u",
+    "backward.v",
+    "displacement.x",
+    "displacement.y",
+    "stmap.u",
+    "stmap.v",
+    "holes.A",
+    "matte.A",
+)
 
-    Nuke's STMap node samples its input at (u·W, v·H) in Nuke's coordinates (origin at the bottom
-    left, pixel centres at .5), so a target pixel (x, y) (y down, integer centres) showing the source
-    at (x − fx, y − fy) holds u = (x − fx + 0.5) / W, v = 1 − (y − fy + 0.5) / H. Holes map to
-    themselves (their colour is the inpainting's; the holes layer says where).
+_BACKGROUNDS = {"rest": 0, "none": 1, "plate": 2}
+
+
+def element(
+    sampled: np.ndarray,
+    fwd: np.ndarray,
+    holes: np.ndarray,
+    live: np.ndarray | None = None,
+    *,
+    forward: bool = True,
+    backward: bool = True,
+    background: str = "plate",
+) -> tuple[np.ndarray, np.ndarray]:
+    """A warp's comp element and its layers, in one pass over the frame.
+
+    Parameters
+    ----------
+    sampled : ndarray of float32, shape (H, W, C)
+        What each target pixel shows, read from its source (:func:`sample_field`): RGBA, then its
+        motion (x, y down, px) to the next frame if ``forward``, to the previous if ``backward``, and
+        last its matte.
+    fwd, holes : the splat (:func:`splat`).
+    live : ndarray of float32, shape (H, W, 4), optional
+        The live plate frame under the element (``background="plate"``).
+    background : {"plate", "rest", "none"}
+        ``plate``: the element, premultiplied by its matte, over ``live``; ``none``: the element
+        alone; ``rest``: the warped rest frame as it is.
+
+    Returns
+    -------
+    rgba : ndarray of float32, shape (H, W, 4)
+    planes : ndarray of float32, shape (10, H, W)
+        :data:`ELEMENT_PLANES` in Nuke's meanings (y up): the motion to the next and previous frame
+        (zero where not known), the displacement from rest, Nuke's STMap of the warp (the normalised
+        source position, origin bottom left, pixel centres at .5; holes map to themselves), the
+        holes and the warped matte.
     """
-    h, w = fwd.shape[:2]
-    ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
-    sx = np.where(holes, xs, xs - fwd[..., 0])
-    sy = np.where(holes, ys, ys - fwd[..., 1])
-    return ((sx + 0.5) / w).astype(np.float32), (1 - (sy + 0.5) / h).astype(np.float32)
+    h, w = holes.shape
+    mode = _BACKGROUNDS[background]
+    if live is None:
+        if mode == 2:
+            raise ValueError("background plate needs the live frame")
+        live = np.zeros((1, 1, 4), np.float32)
+    return _element(
+        np.ascontiguousarray(sampled, np.float32),
+        fwd,
+        holes,
+        np.ascontiguousarray(live, np.float32),
+        forward,
+        backward,
+        mode,
+    )
+
+
+@numba.njit(cache=True, parallel=True)
+def _element(sampled, fwd, holes, live, forward, backward, mode):  # pragma: no cover - compiled
+    h, w, c = sampled.shape
+    rgba = np.empty((h, w, 4), np.float32)
+    planes = np.empty((10, h, w), np.float32)
+    half, fw, fh, one = np.float32(0.5), np.float32(w), np.float32(h), np.float32(1)
+    for y in numba.prange(h):
+        for x in range(w):
+            alpha = sampled[y, x, c - 1]
+            at = 4
+            for plane, known in ((0, forward), (2, backward)):
+                if known:
+                    planes[plane, y, x] = sampled[y, x, at]
+                    planes[plane + 1, y, x] = -sampled[y, x, at + 1]
+                    at += 2
+                else:
+                    planes[plane, y, x] = 0
+                    planes[plane + 1, y, x] = 0
+            planes[4, y, x] = fwd[y, x, 0]
+            planes[5, y, x] = -fwd[y, x, 1]
+            sx, sy = np.float32(x), np.float32(y)
+            if not holes[y, x]:
+                sx, sy = sx - fwd[y, x, 0], sy - fwd[y, x, 1]
+            planes[6, y, x] = (sx + half) / fw
+            planes[7, y, x] = one - (sy + half) / fh
+            planes[8, y, x] = one if holes[y, x] else np.float32(0)
+            planes[9, y, x] = alpha
+            for k in range(4):
+                v = sampled[y, x, k]
+                if mode == 1:
+                    v = v * alpha
+                elif mode == 2:
+                    v = v * alpha + live[y, x, k] * (one - alpha)
+                rgba[y, x, k] = v
+    return rgba, planes
 
 
 def support(shapes: np.ndarray) -> np.ndarray:
