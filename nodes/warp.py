@@ -13,7 +13,7 @@ import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import Image
-from vfxmodal.math.synthesis import ELEMENT_PLANES, ModalBasis, Motion, element, sample_field, splat, support
+from vfxmodal.math.synthesis import ELEMENT_PLANES, ModalBasis, Motion, element, splat, support
 
 #: the layers a warp writes (EXR channel names)
 LAYERS = ELEMENT_PLANES
@@ -86,19 +86,15 @@ class Warp(NodeType):
         gain = np.float32(ctx.value("gain"))
         d = motion.at(frame) * gain
         fwd, holes = splat(d)
-        # what each target pixel shows, read from its source in one pass: the colour, the source's
-        # motion to the next and the previous frame (D is linear in q: D(q') − D(q) is the step) and
-        # the matte
-        fields = [rest]
-        steps = [other in state.frames for other in (frame + 1, frame - 1)]
-        for other, known in zip((frame + 1, frame - 1), steps, strict=True):
-            if known:
-                fields.append(motion.at(other) * np.float32(ctx.value("gain", other)) - d)
-        fields.append(matte[..., None])
-        sampled = sample_field(np.concatenate(fields, axis=2), fwd, holes)
+        # each target pixel reads from its source, in one pass: the colour, the source's motion to
+        # the next and the previous frame (D is linear in q: D(q') − D(q) is the step) and the matte
+        near = {
+            name: (motion.at(other), ctx.value("gain", other)) if other in state.frames else None
+            for name, other in (("following", frame + 1), ("preceding", frame - 1))
+        }
         background = ctx.value("background")
         live = clip.rgba(_plate_frame(clip, frame)) if background == "plate" else None
-        rgba, planes = element(sampled, fwd, holes, live, forward=steps[0], backward=steps[1], background=background)
+        rgba, planes = element(rest, d, fwd, holes, matte, **near, live=live, background=background)
         return Image(rgba, dict(zip(LAYERS, planes, strict=True)))
 
 

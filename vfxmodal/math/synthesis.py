@@ -259,8 +259,8 @@ def forward_warp(image: np.ndarray, d: np.ndarray, still: float = 1e-3) -> tuple
 
 
 def splat(d: np.ndarray, still: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
-    """The forward splat of :func:`forward_warp` alone: ``(forward, holes)``, to sample several
-    fields through at once with :func:`sample_field`."""
+    """The forward splat of :func:`forward_warp` alone: ``(forward, holes)`` (what :func:`element`
+    reads its fields through)."""
     return _splat(np.ascontiguousarray(d, np.float32), np.float32(still))
 
 
@@ -337,23 +337,10 @@ def _sample(image: np.ndarray, fwd: np.ndarray, holes: np.ndarray):  # pragma: n
             sy = min(max(y - np.float64(fwd[y, x, 1]), 0.0), h - 1.0)
             x0, y0 = min(int(sx), w - 2), min(int(sy), h - 2)
             ax, ay = np.float32(sx - x0), np.float32(sy - y0)
-            w00, w01 = (1 - ax) * (1 - ay), ax * (1 - ay)
-            w10, w11 = (1 - ax) * ay, ax * ay
             j = y0 * w + x0
             for k in range(c):
-                dst[i, k] = src[j, k] * w00 + src[j + 1, k] * w01 + src[j + w, k] * w10 + src[j + w + 1, k] * w11
+                dst[i, k] = _lerp2(src[j, k], src[j + 1, k], src[j + w, k], src[j + w + 1, k], ax, ay)
     return out
-
-
-def sample_field(field: np.ndarray, fwd: np.ndarray, holes: np.ndarray) -> np.ndarray:
-    """A per-source field (H, W, C) read at each target pixel's source (target − fwd), zero in holes.
-
-    The same bilinear sampling as the colour of :func:`forward_warp`: what the source pixel shown at
-    each target carries (its motion to the next frame, its matte).
-    """
-    if field.ndim == 2:
-        return _sample(np.ascontiguousarray(field[:, :, None], np.float32), fwd, holes)[:, :, 0]
-    return _sample(np.ascontiguousarray(field, np.float32), fwd, holes)
 
 
 #: the planes :func:`element` returns, in order (EXR layer names; px, x right, y up)
@@ -374,90 +361,145 @@ _BACKGROUNDS = {"rest": 0, "none": 1, "plate": 2}
 
 
 def element(
-    sampled: np.ndarray,
+    rest: np.ndarray,
+    d: np.ndarray,
     fwd: np.ndarray,
     holes: np.ndarray,
-    live: np.ndarray | None = None,
+    matte: np.ndarray,
     *,
-    forward: bool = True,
-    backward: bool = True,
+    following: tuple[np.ndarray, float] | None = None,
+    preceding: tuple[np.ndarray, float] | None = None,
+    live: np.ndarray | None = None,
     background: str = "plate",
 ) -> tuple[np.ndarray, np.ndarray]:
     """A warp's comp element and its layers, in one pass over the frame.
 
+    Each target pixel reads its source (target − fwd, bilinear, as :func:`forward_warp`): the rest
+    colour, the source's motion to the next and the previous frame and its matte; the colour is
+    then laid over the background.
+
     Parameters
     ----------
-    sampled : ndarray of float32, shape (H, W, C)
-        What each target pixel shows, read from its source (:func:`sample_field`): RGBA, then its
-        motion (x, y down, px) to the next frame if ``forward``, to the previous if ``backward``, and
-        last its matte.
-    fwd, holes : the splat (:func:`splat`).
+    rest : ndarray of float32, shape (H, W, 4)
+        The rest frame, RGBA.
+    d : ndarray of float32, shape (H, W, 2)
+        This frame's displacement (x, y down, px), gain applied; ``fwd, holes`` its :func:`splat`.
+    matte : ndarray of float32, shape (H, W)
+        The object's matte at rest.
+    following, preceding : (D, gain), optional
+        The next / previous frame's displacement before its gain, and the gain: the motion to it is
+        ``D·gain − d``. Without one, that motion is zero.
     live : ndarray of float32, shape (H, W, 4), optional
-        The live plate frame under the element (``background="plate"``).
+        The live plate frame, for ``background="plate"``.
     background : {"plate", "rest", "none"}
-        ``plate``: the element, premultiplied by its matte, over ``live``; ``none``: the element
+        ``plate``: the element premultiplied by its matte over ``live``; ``none``: the element
         alone; ``rest``: the warped rest frame as it is.
 
     Returns
     -------
     rgba : ndarray of float32, shape (H, W, 4)
     planes : ndarray of float32, shape (10, H, W)
-        :data:`ELEMENT_PLANES` in Nuke's meanings (y up): the motion to the next and previous frame
-        (zero where not known), the displacement from rest, Nuke's STMap of the warp (the normalised
-        source position, origin bottom left, pixel centres at .5; holes map to themselves), the
-        holes and the warped matte.
+        :data:`ELEMENT_PLANES` in Nuke's meanings (y up): the motion to the next and previous frame,
+        the displacement from rest, Nuke's STMap of the warp (the normalised source position, origin
+        bottom left, pixel centres at .5; holes map to themselves), the holes and the warped matte.
     """
-    h, w = holes.shape
     mode = _BACKGROUNDS[background]
-    if live is None:
-        if mode == 2:
-            raise ValueError("background plate needs the live frame")
-        live = np.zeros((1, 1, 4), np.float32)
+    if mode == 2 and live is None:
+        raise ValueError("background plate needs the live frame")
+    f32 = np.float32
+    empty = np.zeros((1, 1, 2), f32)
+    nxt, g_next = (np.ascontiguousarray(following[0], f32), f32(following[1])) if following else (empty, f32(0))
+    prv, g_prev = (np.ascontiguousarray(preceding[0], f32), f32(preceding[1])) if preceding else (empty, f32(0))
     return _element(
-        np.ascontiguousarray(sampled, np.float32),
+        np.ascontiguousarray(rest, f32),
+        np.ascontiguousarray(d, f32),
+        nxt,
+        g_next,
+        following is not None,
+        prv,
+        g_prev,
+        preceding is not None,
+        np.ascontiguousarray(matte, f32),
         fwd,
         holes,
-        np.ascontiguousarray(live, np.float32),
-        forward,
-        backward,
+        np.ascontiguousarray(live, f32) if live is not None else np.zeros((1, 1, 4), f32),
         mode,
     )
 
 
-@numba.njit(cache=True, parallel=True)
-def _element(sampled, fwd, holes, live, forward, backward, mode):  # pragma: no cover - compiled
-    h, w, c = sampled.shape
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def _lerp2(v00, v01, v10, v11, ax, ay):  # pragma: no cover - compiled
+    """Bilinear interpolation as two lerps (a constant stays exactly itself, e.g. an alpha of 1)."""
+    top = v00 + (v01 - v00) * ax
+    bottom = v10 + (v11 - v10) * ax
+    return top + (bottom - top) * ay
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def _bilinear(f, k, y0, x0, ax, ay):  # pragma: no cover - compiled
+    return _lerp2(f[y0, x0, k], f[y0, x0 + 1, k], f[y0 + 1, x0, k], f[y0 + 1, x0 + 1, k], ax, ay)
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def _bilinear_step(f, gain, d, k, y0, x0, ax, ay):  # pragma: no cover - compiled
+    """Bilinear read of the motion f·gain − d to another frame."""
+    x1, y1 = x0 + 1, y0 + 1
+    return _lerp2(
+        f[y0, x0, k] * gain - d[y0, x0, k],
+        f[y0, x1, k] * gain - d[y0, x1, k],
+        f[y1, x0, k] * gain - d[y1, x0, k],
+        f[y1, x1, k] * gain - d[y1, x1, k],
+        ax,
+        ay,
+    )
+
+
+@numba.njit(cache=True, parallel=True, fastmath={"contract"})
+def _element(rest, d, nxt, g_next, has_next, prv, g_prev, has_prev, matte, fwd, holes, live, mode):  # pragma: no cover
+    h, w, _ = rest.shape
     rgba = np.empty((h, w, 4), np.float32)
     planes = np.empty((10, h, w), np.float32)
-    half, fw, fh, one = np.float32(0.5), np.float32(w), np.float32(h), np.float32(1)
+    half, fw, fh, one, zero = np.float32(0.5), np.float32(w), np.float32(h), np.float32(1), np.float32(0)
     for y in numba.prange(h):
         for x in range(w):
-            alpha = sampled[y, x, c - 1]
-            at = 4
-            for plane, known in ((0, forward), (2, backward)):
-                if known:
-                    planes[plane, y, x] = sampled[y, x, at]
-                    planes[plane + 1, y, x] = -sampled[y, x, at + 1]
-                    at += 2
-                else:
-                    planes[plane, y, x] = 0
-                    planes[plane + 1, y, x] = 0
-            planes[4, y, x] = fwd[y, x, 0]
-            planes[5, y, x] = -fwd[y, x, 1]
-            sx, sy = np.float32(x), np.float32(y)
-            if not holes[y, x]:
-                sx, sy = sx - fwd[y, x, 0], sy - fwd[y, x, 1]
-            planes[6, y, x] = (sx + half) / fw
-            planes[7, y, x] = one - (sy + half) / fh
-            planes[8, y, x] = one if holes[y, x] else np.float32(0)
+            hole = holes[y, x]
+            r = g = b = a = alpha = zero  # colour and matte at the source (zero in holes)
+            nu = nv = pu = pv = zero  # its motion to the next frame (x, y down), to the previous
+            if not hole:
+                sx = min(max(x - np.float64(fwd[y, x, 0]), 0.0), w - 1.0)
+                sy = min(max(y - np.float64(fwd[y, x, 1]), 0.0), h - 1.0)
+                x0, y0 = min(int(sx), w - 2), min(int(sy), h - 2)
+                ax, ay = np.float32(sx - x0), np.float32(sy - y0)
+                r = _bilinear(rest, 0, y0, x0, ax, ay)
+                g = _bilinear(rest, 1, y0, x0, ax, ay)
+                b = _bilinear(rest, 2, y0, x0, ax, ay)
+                a = _bilinear(rest, 3, y0, x0, ax, ay)
+                if has_next:
+                    nu = _bilinear_step(nxt, g_next, d, 0, y0, x0, ax, ay)
+                    nv = _bilinear_step(nxt, g_next, d, 1, y0, x0, ax, ay)
+                if has_prev:
+                    pu = _bilinear_step(prv, g_prev, d, 0, y0, x0, ax, ay)
+                    pv = _bilinear_step(prv, g_prev, d, 1, y0, x0, ax, ay)
+                alpha = _lerp2(matte[y0, x0], matte[y0, x0 + 1], matte[y0 + 1, x0], matte[y0 + 1, x0 + 1], ax, ay)
+            planes[0, y, x], planes[1, y, x] = nu, -nv
+            planes[2, y, x], planes[3, y, x] = pu, -pv
+            planes[4, y, x], planes[5, y, x] = fwd[y, x, 0], -fwd[y, x, 1]
+            px, py = np.float32(x), np.float32(y)
+            if not hole:
+                px, py = px - fwd[y, x, 0], py - fwd[y, x, 1]
+            planes[6, y, x] = (px + half) / fw
+            planes[7, y, x] = one - (py + half) / fh
+            planes[8, y, x] = one if hole else zero
             planes[9, y, x] = alpha
-            for k in range(4):
-                v = sampled[y, x, k]
-                if mode == 1:
-                    v = v * alpha
-                elif mode == 2:
-                    v = v * alpha + live[y, x, k] * (one - alpha)
-                rgba[y, x, k] = v
+            if mode == 1:
+                r, g, b, a = r * alpha, g * alpha, b * alpha, a * alpha
+            elif mode == 2:
+                under = one - alpha
+                r = r * alpha + live[y, x, 0] * under
+                g = g * alpha + live[y, x, 1] * under
+                b = b * alpha + live[y, x, 2] * under
+                a = a * alpha + live[y, x, 3] * under
+            rgba[y, x, 0], rgba[y, x, 1], rgba[y, x, 2], rgba[y, x, 3] = r, g, b, a
     return rgba, planes
 
 
