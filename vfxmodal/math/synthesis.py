@@ -132,10 +132,10 @@ class Motion:
     trajectory : Trajectory
         Anything with ``frames`` (list of int) and ``q(frame)`` (complex (K,)).
     keep : int
-        Fields kept (least recently used go first).
+        Fields kept (least recently used go first): a batch and the frames before it a warp still reads.
     """
 
-    def __init__(self, basis: ModalBasis, trajectory, *, keep: int = 2 * LANES) -> None:
+    def __init__(self, basis: ModalBasis, trajectory, *, keep: int = LANES + 4) -> None:
         self.basis, self.trajectory, self.keep = basis, trajectory, keep
         self._index = {f: i for i, f in enumerate(trajectory.frames)}
         self._fields: OrderedDict[int, np.ndarray] = OrderedDict()
