@@ -96,3 +96,25 @@ def test_a_mask_can_be_a_png_alpha_or_an_exr(tmp_path):
     OpenEXR.File({}, {"Y": m}).write(str(tmp_path / "y.exr"))
     for name in ("alpha.png", "m.exr", "y.exr"):
         assert np.array_equal(read_mask(tmp_path / name, plate), m), name
+
+
+@pytest.mark.parametrize("kind", ["rgb", "grey", "rgba", "rgb16"])
+def test_8bit_plates_decode_from_srgb_through_a_table_to_the_same_values(tmp_path, kind):
+    """Every 8-bit code goes through a 256-entry table instead of the float curve: the same linear
+    values bit for bit, with a ROI too; 16-bit plates keep the float path."""
+    from vfxmodal.math.colour import srgb_to_linear
+
+    rng = np.random.default_rng(7)
+    shape = {"rgb": (40, 60, 3), "grey": (40, 60), "rgba": (40, 60, 4), "rgb16": (40, 60, 3)}[kind]
+    dtype = np.uint16 if kind == "rgb16" else np.uint8
+    img = rng.integers(0, np.iinfo(dtype).max + 1, shape).astype(dtype)
+    img.flat[:256] = np.arange(256)  # every 8-bit code
+    for f in (1, 2):
+        cv2.imwrite(str(tmp_path / f"p.{f:04d}.png"), img)
+    for roi in (None, "5,4,30,20"):
+        plate = Plate(str(tmp_path / "p.####.png"), fps=24, roi=roi)
+        for colorspace in ("auto", "srgb"):
+            linear = plate.read_linear_rgb(1, colorspace)
+            assert linear.dtype == np.float32 and linear.shape == (*plate.read_rgb(1).shape[:2], 3)
+            assert np.array_equal(linear, srgb_to_linear(plate.read_rgb(1)))
+        assert np.array_equal(plate.read_linear_rgb(1, "linear"), plate.read_rgb(1))

@@ -23,7 +23,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError, PlateError
 from vfxmodal.io.sequence import as_pattern, files_on_disk, is_pattern
-from vfxmodal.math.colour import linear_to_srgb
+from vfxmodal.math.colour import linear_to_srgb, srgb8_to_linear
 
 log = logging.getLogger("vfxmodal")
 
@@ -314,7 +314,7 @@ class Plate:
 
         Defaults to the first frame of the range, the reference (rest) frame of the analysis.
         """
-        return self._read_rgb(number, linear=False)
+        return self._read_rgb(number, linear=False)[0]
 
     def read_linear_rgb(self, number: int | None = None, colorspace: str = "auto") -> np.ndarray:
         """One frame as scene-linear float32 RGB, shape (height, width, 3), for compositing.
@@ -328,9 +328,13 @@ class Plate:
         problem = check(colorspace)
         if problem:
             raise ParameterError(f"colorspace: {problem}")
-        return to_working(self._read_rgb(number, linear=True), colorspace, exr=self.is_exr)
+        srgb8 = colorspace in ("auto", "srgb") and not self.is_exr and self.downscale == 1
+        rgb, decoded = self._read_rgb(number, linear=True, srgb8=srgb8)
+        return rgb if decoded else to_working(rgb, colorspace, exr=self.is_exr)
 
-    def _read_rgb(self, number: int | None, linear: bool) -> np.ndarray:
+    def _read_rgb(self, number: int | None, linear: bool, srgb8: bool = False) -> tuple[np.ndarray, bool]:
+        """A frame as RGB float32, and whether it was decoded from 8-bit sRGB already (``srgb8``:
+        8-bit frames go through :func:`srgb8_to_linear`, one channel of grey before it is repeated)."""
         number = self.first_frame if number is None else number
         if self.kind == "video":
             if not 1 <= number <= self._all_frames[-1]:
@@ -338,10 +342,13 @@ class Plate:
             img, where = self._read_video_frame(number), self.path
         else:
             img, where = self._read_sequence_frame(number, linear), self._seq.frame(number)
+        decoded = srgb8 and img.dtype == np.uint8
+        if decoded:
+            img = srgb8_to_linear(img)
         if img.ndim == 2:
             img = np.repeat(img[:, :, None], 3, axis=2)
         out = self._prepare(img, number, where, luma=False)
-        return np.ascontiguousarray(out[:, :, 2::-1])
+        return np.ascontiguousarray(out[:, :, 2::-1]), decoded
 
     def describe(self) -> str:
         extra = f", roi {self.roi}" if self.roi else ""
