@@ -121,3 +121,15 @@ def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir
     u = OpenEXR.File(str(tmp_path / "fork_pluck.1011.exr"), separate_channels=True).channels()["displacement.x"].pixels
     left, right = u[60:300, 298:318].mean(), u[60:300, 348:372].mean()
     assert left < -1.0 and right > 1.0, (left, right)  # 4 px pull on the left tine, the right answers
+
+
+def test_the_whole_64hz_fork_frame_at_500fps_has_one_mode_on_the_tines(real_dir):
+    """The whole frame, all 1728 frames: beside the 128 Hz harmonic a broad bump (124.6 Hz, ξ 0.03,
+    its fitted frequency wandering ±0.56 Hz, shapes scattered off the fork) must not pass as a mode."""
+    plate = Plate(real_dir / "tuningfork_64hz_500fps.mp4", fps=500)
+    modes = extract_modes(plate, fmin=20, count=3).modeset.modes
+    assert len(modes) == 1
+    assert abs(modes[0].frequency - 64.03) / 64.03 < 0.0005  # measured 64.04 Hz
+    e = (np.abs(modes[0].shape) ** 2).sum(-1)
+    x, y, w, h = (int(v) for v in TINES_ROI.split(","))
+    assert e[y : y + h, x : x + w].sum() / e.sum() > 0.6  # on the tines (measured 0.67: the shape is smooth)

@@ -40,6 +40,7 @@ from vfxmodal.math.peaks import (
 from vfxmodal.math.pyramid import WORKERS
 from vfxmodal.math.shapes import normalize_shape, rotate_to_real
 from vfxmodal.math.spectra import (
+    DETECTION_SEGMENT,
     detection_spectrum,
     dft_at,
     frequency_axis,
@@ -347,7 +348,7 @@ def select_peaks(
             if not why:
                 trial = [(p, t) for p, t in chosen] + [(peak, test)]
                 fitted = _fit(bank, [(Peak(p.frequency, p.bin, p.power), t) for p, t in trial])[-1]
-                if not fitted.frequency_error <= _pole_tolerance(fitted, bank.resolution):
+                if not fitted.frequency_error <= _pole_tolerance(fitted, bank.resolution, bank.frames):
                     why = (
                         f"no stable pole (the fitted frequency wanders by ±{fitted.frequency_error:.2g} Hz; "
                         f"damping {'' if fitted.damping_resolved else '<= '}{fitted.damping:.2g})"
@@ -372,15 +373,17 @@ def select_peaks(
 RESOLVED_POLE_DAMPING = 0.05
 
 
-def _pole_tolerance(peak: Peak, resolution: float) -> float:
+def _pole_tolerance(peak: Peak, resolution: float, frames: int) -> float:
     """How far a mode's fitted frequency may wander (its jackknife error) for the pole to be stable.
 
-    A bin, or for a resolved, lightly damped mode (ξ ≤ 5 %) its half-power half-width ξ·f: a mode
-    driven at random over a long clip is located to a fraction of its own width, never to a bin (a
-    12,418-frame clip at 1000 fps: bins of 0.08 Hz, ±0.5 Hz for a 230 Hz mode 4.6 Hz wide). Noise
-    bumps fit as broad (ξ ≈ 0.1 over a ±10 % band) and keep the bin's tolerance.
+    A bin; on a clip longer than :data:`~vfxmodal.math.spectra.DETECTION_SEGMENT` frames, for a
+    resolved, lightly damped mode (ξ ≤ 5 %), its half-power half-width ξ·f: a mode driven at random
+    over a long clip is located to a fraction of its own width, never to a bin (a 12,418-frame clip
+    at 1000 fps: bins of 0.08 Hz, ±0.5 Hz for a 230 Hz mode 4.6 Hz wide). On shorter clips the bin
+    stays: there a broad bump beside a harmonic (the 64 Hz fork at 500 fps, 1728 frames: 124.9 Hz,
+    ξ 0.03, ±0.56 Hz, shapes scattered off the tines) passed the half-width and is no mode.
     """
-    if peak.damping_resolved and 0 < peak.damping <= RESOLVED_POLE_DAMPING:
+    if frames > DETECTION_SEGMENT and peak.damping_resolved and 0 < peak.damping <= RESOLVED_POLE_DAMPING:
         return max(resolution, peak.damping * peak.frequency)
     return resolution
 
