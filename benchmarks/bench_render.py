@@ -20,8 +20,9 @@ import numpy as np
 from vfxmodal.graph.render_loop import render
 from vfxmodal.graph.shot import load_shot
 from vfxmodal.io.exr import exr_channels, write_exr
-from vfxmodal.io.modefile import Mode, ModeSet, write_modes
+from vfxmodal.io.modefile import write_modes
 from vfxmodal.math.synthesis import LANES, ModalBasis, Motion, forward_warp
+from vfxmodal.math.synthetic import smooth_modes
 
 H, W, FRAMES = 720, 1280, 24
 
@@ -50,24 +51,12 @@ class _Trajectory:
         return self.qs[frame]
 
 
-def shapes(k: int, rng: np.random.Generator) -> list[Mode]:
-    y, x = np.mgrid[0:H, 0:W].astype(np.float32)
-    modes = []
-    for i in range(k):
-        fx, fy, ph = rng.uniform(0.5, 4, 3)
-        base = np.sin(2 * np.pi * (fx * x / W + fy * y / H) + ph)
-        shape = np.stack([0.3 * base, base * np.cos(2 * np.pi * y / H)], -1).astype(np.complex64)
-        shape *= np.complex64(np.exp(0.2j * i))
-        modes.append(Mode(1.0 + 0.7 * i, 0.02, shape))
-    return modes
-
-
 def main() -> None:
     rng = np.random.default_rng(0)
     y, x = np.mgrid[0:H, 0:W].astype(np.float32)
     rest = np.dstack([0.5 + 0.4 * np.sin(x / 7) * np.cos(y / 9)] * 3 + [np.ones((H, W))]).astype(np.float32)
     for k in (6, 34):
-        modeset = ModeSet(shapes(k, rng), fps=24)
+        modeset = smooth_modes(k, (H, W), rng, twist=0.2)
         basis = ModalBasis(modeset)
         qs = (rng.standard_normal((FRAMES, k)) + 1j * rng.standard_normal((FRAMES, k))) * 0.5
         traj = _Trajectory(qs)

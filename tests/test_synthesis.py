@@ -4,28 +4,14 @@ import numpy as np
 import pytest
 
 from vfxmodal.graph.kinds import Trajectory
-from vfxmodal.io.modefile import Mode, ModeSet
 from vfxmodal.math.synthesis import BLOCK, LANES, ModalBasis, Motion, forward_warp, inpaint, splat
-
-
-def _modes(k: int, h: int, w: int, rng: np.random.Generator, *, where=None) -> ModeSet:
-    y, x = np.mgrid[0:h, 0:w].astype(np.float32)
-    modes = []
-    for i in range(k):
-        fx, fy, ph = rng.uniform(0.5, 4, 3)
-        base = np.sin(2 * np.pi * (fx * x / w + fy * y / h) + ph)
-        shape = np.stack([0.3 * base, base * np.cos(2 * np.pi * y / h)], -1).astype(np.complex64)
-        shape *= np.complex64(np.exp(0.7j * i))
-        if where is not None:
-            shape[~where] = 0
-        modes.append(Mode(1.0 + 0.7 * i, 0.02, shape))
-    return ModeSet(modes, fps=24)
+from vfxmodal.math.synthetic import smooth_modes
 
 
 @pytest.mark.parametrize("k", [1, 3, 34])
 def test_d_of_several_states_per_pass_is_exact_and_the_same_whatever_its_batch(k):
     rng = np.random.default_rng(k)
-    modeset = _modes(k, 90, 161, rng)  # 161: the last block is partly outside the frame
+    modeset = smooth_modes(k, (90, 161), rng, twist=0.7)  # 161: the last block is partly outside the frame
     basis = ModalBasis(modeset)
     qs = (rng.standard_normal((11, k)) + 1j * rng.standard_normal((11, k))) * 0.5
     together = basis.displacements(qs)  # 8 + 3 states in two passes
@@ -43,7 +29,7 @@ def test_pixels_no_mode_moves_are_not_stored_and_stay_exactly_still():
     h, w = 120, 200
     y, x = np.mgrid[0:h, 0:w]
     obj = (x > 120) & (y < 30)  # an object in one corner: 10 % of the frame, a quarter of its rows
-    modeset = _modes(5, h, w, rng, where=obj)
+    modeset = smooth_modes(5, (h, w), rng, twist=0.7, where=obj)
     basis = ModalBasis(modeset)
     touched = np.unique(np.flatnonzero(np.repeat(obj.ravel(), 2)) // BLOCK)  # blocks of 2048 values
     assert np.array_equal(basis.block_index, touched) and len(touched) <= 7  # of 24
@@ -86,7 +72,7 @@ def test_the_splat_keeps_the_depth_order_and_breaks_ties_by_raster_order():
 
 def test_a_render_window_computes_each_frame_once_eight_to_a_pass():
     rng = np.random.default_rng(3)
-    modeset = _modes(4, 40, 60, rng)
+    modeset = smooth_modes(4, (40, 60), rng, twist=0.7)
     basis = ModalBasis(modeset)
     frames = list(range(1001, 1031))
     state = rng.standard_normal((30, 4, 2))

@@ -38,6 +38,28 @@ def cantilever_shape(s: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.where(s < 0, 0.0, y), np.where(s < 0, 0.0, dy)
 
 
+def smooth_modes(
+    k: int, size: tuple[int, int], rng: np.random.Generator, *, twist: float, where: np.ndarray | None = None
+):
+    """K smooth random complex mode shapes over a frame (every pixel moves unless ``where`` masks
+    it): a ModeSet at 24 fps, modes at 1 + 0.7·i Hz, 2 % damping, mode i's phase turned by twist·i.
+    The worst case for synthesis and the splat (benchmarks, synthesis tests)."""
+    from vfxmodal.io.modefile import Mode, ModeSet
+
+    h, w = size
+    y, x = np.mgrid[0:h, 0:w].astype(np.float32)
+    modes = []
+    for i in range(k):
+        fx, fy, ph = rng.uniform(0.5, 4, 3)
+        base = np.sin(2 * np.pi * (fx * x / w + fy * y / h) + ph)
+        shape = np.stack([0.3 * base, base * np.cos(2 * np.pi * y / h)], -1).astype(np.complex64)
+        shape *= np.complex64(np.exp(twist * 1j * i))
+        if where is not None:
+            shape[~where] = 0
+        modes.append(Mode(1.0 + 0.7 * i, 0.02, shape))
+    return ModeSet(modes, fps=24)
+
+
 def band_limited_texture(shape: tuple[int, int], rng: np.random.Generator, fmax: float = 0.2) -> np.ndarray:
     """Random texture with spatial frequencies between ~0.02 and ``fmax`` cycles/px, mean 0, std 1."""
     noise = rng.standard_normal(shape)
