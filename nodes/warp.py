@@ -44,7 +44,9 @@ class Warp(NodeType):
             "under the warped object: plate (the live plate frame), rest (the rest frame) or none",
             choices=("plate", "rest", "none"),
         ),
-        "matte": Param("path", None, "the object's matte at rest (PNG/EXR alpha; default: where the modes move)"),
+        "matte": Param(
+            "path", None, "the object's matte at rest (PNG/EXR alpha; default: the objects the analysis found)"
+        ),
     }
     renamed = {"rest_frame": "rest_plate_frame"}
     output = "image"
@@ -76,7 +78,7 @@ class Warp(NodeType):
         matte_path = ctx.value("matte")
         matte = ctx.memo(
             ("matte", ctx.input_hash("modes"), matte_path, size),
-            lambda: _matte(matte_path, clip) if matte_path else support(basis.shapes),
+            lambda: _matte(matte_path, clip) if matte_path else _object_matte(modes, basis),
         )
         state, frame = ctx.input("state"), ctx.frame
         # D at this frame and its neighbours, eight frames per pass over the basis (kept between frames)
@@ -114,6 +116,13 @@ def _plate_frame(clip, shot_frame: int) -> int:
     """The plate frame under a shot frame, held at the plate's ends (as a Read node holds)."""
     plate = clip.plate()
     return int(np.clip(shot_frame - clip.offset, plate.frame_numbers[0], plate.frame_numbers[-1]))
+
+
+def _object_matte(modes, basis) -> np.ndarray:
+    """The objects the analysis found (the mode file's mattes), else where the modes move anything."""
+    if modes.objects is not None and modes.objects.shape == basis.shapes.shape[1:3]:
+        return (modes.objects > 0).astype(np.float32)
+    return support(basis.shapes)
 
 
 def _matte(path: str, clip) -> np.ndarray:

@@ -6,7 +6,7 @@ import pytest
 from vfxmodal import Plate, extract_modes
 from vfxmodal.io.volume import DiskVolume
 from vfxmodal.math.shapes import mac
-from vfxmodal.math.synthetic import _bar_alpha, bar_scene, write_sequence
+from vfxmodal.math.synthetic import _bar_alpha, bar_scene, coverage, write_sequence
 
 
 def match(scene, modes):
@@ -25,9 +25,9 @@ def test_frequencies_and_shapes_of_a_struck_bar(bar):
         assert abs(rec.frequency - f_true) < max(0.005 * f_true, half_bin), (rec.frequency, f_true)
         # unit normalisation: max |φ| inside the mask is 1 px per unit modal coordinate
         assert np.sqrt((np.abs(rec.shape[on_bar]) ** 2).sum(-1)).max() == pytest.approx(1.0, rel=1e-4)
-    # the two well-excited modes (tip amplitude ≥ 0.6 px) match their true shapes
+    # the two well-excited modes (tip amplitude ≥ 0.6 px) match their true shapes (measured 0.992, 0.981)
     for rec, true in list(zip(match(scene, modes), scene.shapes, strict=True))[:2]:
-        assert mac(rec.shape[on_bar], true[on_bar]) >= 0.95
+        assert mac(rec.shape[on_bar], true[on_bar]) >= 0.975
 
 
 def test_two_objects_give_modes_on_the_right_object(two_bars):
@@ -96,10 +96,12 @@ def _bar_masks(scene):
     return [_bar_alpha(xx, yy, bar) > 0.5 for bar in scene.bars]
 
 
-# measured on these plates (error %, bins; MAC; share of energy on the own bar / off every bar):
-#   kicked bar  2.2 Hz −1.05 %, −0.21 bin, 0.992 | 6.1 Hz −0.47 %, 0.931 | 10.8 Hz +0.26 %, 0.889 | own 1, off 0
-#   two bars    1.9 Hz −0.53 %, −0.10 bin, 0.997 | 5.3 Hz −0.95 %, 0.963 | 2.6 Hz −0.53 %, 0.885 | own 1, off 0
-KICKED_MAC = {2.2: 0.985, 6.1: 0.925, 10.8: 0.88, 1.9: 0.99, 5.3: 0.955, 2.6: 0.875}
+# measured on these plates (error %, bins; MAC on the bar; share of energy on the pixels the own bar covers
+# / on pixels no bar covers), the shapes at full resolution (vfxmodal.math.object_shapes):
+#   kicked bar  2.2 Hz −1.05 %, −0.21 bin, 0.994 | 6.1 Hz −0.47 %, 0.943 | 10.8 Hz +0.26 %, 0.897 | own 1, off 0
+#   two bars    1.9 Hz −0.53 %, −0.10 bin, 0.987 | 5.3 Hz −0.95 %, 0.963 | 2.6 Hz −0.53 %, 0.848 | own 1, off 0
+# (the shapes smoothed over σ before: 0.992 0.931 0.889 | 0.997 0.963 0.885)
+KICKED_MAC = {2.2: 0.99, 6.1: 0.93, 10.8: 0.885, 1.9: 0.98, 5.3: 0.955, 2.6: 0.835}
 
 
 @pytest.mark.parametrize("plate", ["kicked_bar", "kicked_two_bars"])
@@ -111,7 +113,8 @@ def test_kicked_objects_under_h264_every_mode_and_nothing_else(plate, request):
     modes = extract_modes(Plate(path, fps=scene.fps), mask=scene.mask).modeset.modes
     assert len(modes) == len(scene.frequencies), [m.frequency for m in modes]
     bars = _bar_masks(scene)
-    off = scene.mask < 0.5
+    covered = [c > 0 for c in coverage(scene)]  # every pixel a bar covers, its anti-aliased edge too
+    off = ~np.any(covered, axis=0)
     bin_hz = scene.fps / scene.frames
     for f_true, true, owner in zip(scene.frequencies, scene.shapes, scene.owner, strict=True):
         rec = min(modes, key=lambda m: abs(m.frequency - f_true))
@@ -123,8 +126,8 @@ def test_kicked_objects_under_h264_every_mode_and_nothing_else(plate, request):
         own = bars[owner]
         assert mac(rec.shape[own], true[own]) >= KICKED_MAC[f_true], (f_true, mac(rec.shape[own], true[own]))
         energy = (np.abs(rec.shape) ** 2).sum(-1)
-        assert energy[own].sum() >= 0.99 * energy.sum()
-        assert energy[off].sum() <= 0.005 * energy.sum()
+        assert energy[covered[owner]].sum() >= 0.999 * energy.sum()
+        assert energy[off].sum() <= 0.001 * energy.sum()
 
 
 def test_a_weak_mode_20_db_under_its_neighbour_is_found(kicked_two_bars):

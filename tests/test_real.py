@@ -72,13 +72,24 @@ def test_guitar_strings_found_with_default_settings(real_dir):
     # between bridge and sound hole (measured: E 0.54 vs A 0.17 and D 0; A 0.022 vs E 0 and D 0.0027)
     assert string_energy(e.shape, e_rows) > 2 * max(string_energy(e.shape, a_rows), string_energy(e.shape, d_rows))
     assert string_energy(a.shape, a_rows) > 2 * max(string_energy(a.shape, e_rows), string_energy(a.shape, d_rows))
-    # the D string barely moves near the bridge: its mode lies over the sound hole, on the D string's rows
-    ey, ex = np.unravel_index(np.argmax((np.abs(d.shape) ** 2).sum(-1)), d.shape.shape[:2])
-    assert 230 <= ex <= 340 and 70 <= ey <= 95, (ex, ey)
     for m in modes:
         assert m.mpc > 0.95
         # top, bottom and bridge side: the strings leave the frame on the right, where they do move
         assert border_density(m.shape, "tbl") < 0.05, (m.frequency, border_density(m.shape, "tbl"))  # measured ≤ 0.0004
+    # on each string's own line between bridge and sound hole the motion is across the string, and on
+    # that string: energy across / along (measured 582, 427, 1161; 0.28 and 0.95 before) and own string
+    # / the others (measured 9053, 109, 3308)
+    normal = np.array([-0.165, 0.986])  # the strings run 9.5° down to the right
+    for m, (r0, r1) in zip(modes, (e_rows, a_rows, d_rows), strict=True):
+        energy = (np.abs(m.shape) ** 2).sum(-1)
+        cols = np.arange(140, 190)
+        line = r0 + np.argmax(energy[r0:r1, 140:190], axis=0)  # the string's own row in each column
+        v = np.concatenate([m.shape[line + d, cols] for d in (-1, 0, 1)])
+        across = (np.abs(v @ normal) ** 2).sum()
+        along = (np.abs(v @ np.array([-normal[1], normal[0]])) ** 2).sum()
+        assert across >= 50 * along, (m.frequency, across / along)
+        others = [string_energy(m.shape, r) for r in (e_rows, a_rows, d_rows) if r != (r0, r1)]
+        assert string_energy(m.shape, (r0, r1)) >= 20 * max(others), m.frequency
 
 
 def test_guitar_ranges_take_the_strongest_peak_in_each(real_dir):
@@ -132,4 +143,18 @@ def test_the_whole_64hz_fork_frame_at_500fps_has_one_mode_on_the_tines(real_dir)
     assert abs(modes[0].frequency - 64.03) / 64.03 < 0.0005  # measured 64.04 Hz
     e = (np.abs(modes[0].shape) ** 2).sum(-1)
     x, y, w, h = (int(v) for v in TINES_ROI.split(","))
-    assert e[y : y + h, x : x + w].sum() / e.sum() > 0.6  # on the tines (measured 0.67: the shape is smooth)
+    assert e[y : y + h, x : x + w].sum() / e.sum() > 0.99  # on the tines (measured 0.998; 0.67 smoothed over σ)
+    # a 4 px pull on the top of the left tine moves nothing beyond the tines: the share of the frame more
+    # than 20 px from them that moves by over 0.05 px (measured 0.XX %; 57 % on the 32 Hz fork before)
+    rest = next(plate.iter_luma())
+    tines = np.zeros(rest.shape, bool)
+    tines[:, 250:400] = rest[:, 250:400] < np.median(rest) - 0.08  # the tines are darker than the backdrop
+    import cv2
+
+    near = cv2.dilate(tines.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (41, 41))) > 0
+    mag = np.sqrt(e)
+    moved = mag * 4 / mag[60:100, 295:320].max() > 0.05
+    print(f"moving beyond the tines: {100 * moved[~near].sum() / moved.size:.2f} % of the frame")
+    assert moved[~near].sum() <= 0.03 * moved.size
+    left, right = tine_motion(modes[0].shape[y : y + h, x : x + w])
+    assert left * right < 0  # in antiphase

@@ -232,6 +232,13 @@ def cmd_modes(args: argparse.Namespace) -> int:
         analysis = _extract(plate, mask, args, freqs, chunks)
     write_modes(args.output, analysis.modeset)
     log.info("wrote %s (%d modes, %dx%d)", args.output, len(analysis.modeset.modes), *analysis.modeset.shape[::-1])
+    if analysis.modeset.objects is not None:
+        from vfxmodal.io.mask import matte_path, write_matte
+
+        log.info(
+            "wrote %s (the object's matte: give it back with --mask, or edit it first)",
+            write_matte(matte_path(args.output), analysis.modeset.objects),
+        )
     if args.report:
         from vfxmodal.app.report import write_report
 

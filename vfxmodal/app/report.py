@@ -44,11 +44,21 @@ def contact_sheet(analysis: Analysis, rest: np.ndarray | None = None, tile_width
                 rgb = np.maximum(rgb, (base * 0.25).astype(np.uint8))
             tiles.append(_label(rgb, f"mode {k}  {mode.frequency:.4g} Hz  {name}", label_h))
         if base is not None:
-            m = cv2.resize(analysis.bank.mask, (tile_width, th)) > 0.5
+            objects = analysis.modeset.objects
+            if objects is not None:
+                where, what = objects == mode.object, "rest + object"
+            elif analysis.bank.masked:
+                where, what = analysis.bank.mask > 0.5, "rest + mask"
+            else:
+                where, what = None, "rest"
             shown = base.copy()
-            shown[~m] = (shown[~m] * 0.35).astype(np.uint8)
+            if where is not None:
+                m = cv2.resize(where.astype(np.uint8), (tile_width, th), interpolation=cv2.INTER_NEAREST) > 0
+                shown[~m] = (shown[~m] * 0.35).astype(np.uint8)
+                edge = m & ~cv2.erode(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+                shown[edge] = (255, 210, 60)
             damp = f"xi {'<=' if not mode.damping_resolved else ''}{mode.damping:.3g}"
-            tiles.insert(0, _label(shown, f"rest + mask   {damp}", label_h))
+            tiles.insert(0, _label(shown, f"{what}   {damp}", label_h))
         rows.append(np.hstack(tiles))
     return np.vstack(rows)
 

@@ -103,6 +103,8 @@ class Session:
     shot_path: Path | None = None
     selector: str | None = None
     mask: np.ndarray | None = None
+    #: the objects of the modes last saved (or opened): what a render of a take uses as its matte
+    objects: np.ndarray | None = None
     attributes: dict = field(default_factory=dict)
     candidates: dict[int, Candidate] = field(default_factory=dict)
     selected: list[int] = field(default_factory=list)
@@ -149,7 +151,9 @@ class Session:
         with self.lock:
             try:
                 peaks = select_peaks(self.bank, freqs=[band if band else frequency])
-                modeset = extract_shapes(self.bank, peaks)
+                # a quick look from the bank (no pass over the plate per click); saving measures the
+                # shapes at full resolution
+                modeset = extract_shapes(self.bank, peaks, refine=False)
             except SelectionError as exc:
                 raise RequestError(400, str(exc)) from None
             label = f"{lo:g}-{hi:g} Hz" if band else f"{frequency:g} Hz"
@@ -166,6 +170,8 @@ class Session:
 
     def support(self) -> np.ndarray:
         """Pixels of the object, bool (H, W): the mask, or where any mode moves."""
+        if self.objects is not None:
+            return self.objects > 0  # the matte a render of these modes uses
         if self.mask is not None:
             return self.mask > 0  # every pixel a shape moves (shapes are shape × mask)
         from vfxmodal.math.synthesis import support
@@ -273,6 +279,13 @@ class Session:
                 modeset = self.modeset(ids)
             write_modes(self.modes_path, modeset)
             written = [str(self.modes_path)]
+            if modeset.objects is not None:
+                from vfxmodal.io.mask import matte_path, write_matte
+
+                written.append(write_matte(matte_path(self.modes_path), modeset.objects))
+            self.objects = modeset.objects
+            if hasattr(self, "_nearest"):
+                del self._nearest  # the support changed
             if self.shot_path and self.selector:
                 from vfxmodal.app.take import set_selector_freqs
 
@@ -409,6 +422,7 @@ def _modes_session(path: Path, modeset: ModeSet, out: Path) -> Session:
         plate_path,
         rest_frame,
         attributes=dict(modeset.attributes),
+        objects=modeset.objects,
     )
     s.selected = [s.add(m, "file").id for m in modeset.modes]
     s.auto = [float(m.frequency) for m in modeset.modes]

@@ -174,6 +174,8 @@ class Mode:
     snr_db: float = float("nan")
     frequency_error: float = float("nan")
     damping_error: float = float("nan")
+    #: the object it moves: its label in the mode set's ``objects`` (1 when there is one object)
+    object: int = 1
 
 
 @dataclass
@@ -192,6 +194,9 @@ class ModeSet:
         Downscale factor of the analysis (1 for full resolution).
     attributes : dict
         Further header attributes (provenance, analysis settings), written to every part.
+    objects : ndarray of uint8, shape (H, W), optional
+        Where the objects the modes move are: 0 off every object, i on object i (a mode's
+        ``object``). None when unknown (a mode file of an earlier format, a hand-made basis).
     """
 
     modes: list[Mode]
@@ -199,6 +204,7 @@ class ModeSet:
     roi: str | None = None
     downscale: float = 1.0
     attributes: dict = field(default_factory=dict)
+    objects: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:

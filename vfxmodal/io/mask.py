@@ -90,3 +90,24 @@ def read_mask(path: str | os.PathLike, plate: Plate) -> np.ndarray:
     if not (m > 0.5).any():
         raise MaskError(f"{path}: the mask is empty inside the analysed region (nothing is white)")
     return np.ascontiguousarray(m)
+
+
+def matte_path(modes_path: str | os.PathLike) -> str:
+    """Where the matte of a mode file's objects is written: ``fork_modes.exr`` → ``fork_modes.matte.png``."""
+    root, _ = os.path.splitext(os.fspath(modes_path))
+    return root + ".matte.png"
+
+
+def write_matte(path: str | os.PathLike, objects: np.ndarray) -> str:
+    """Write the objects of a mode set as an 8-bit PNG, white on every object: what ``--mask`` reads
+    back (edit it in Nuke or any paint tool and give it again). Atomic; returns the path."""
+    from vfxmodal.io.atomic import atomic_write
+
+    path = os.fspath(path)
+    with atomic_write(path) as tmp:
+        ok, buf = cv2.imencode(".png", (np.asarray(objects) > 0).astype(np.uint8) * 255)
+        if not ok:
+            raise MaskError(f"{path}: cannot encode the matte")
+        with open(tmp, "wb") as f:
+            f.write(buf.tobytes())
+    return path

@@ -18,10 +18,16 @@ amplitude in the mask), the quality figures ``vfxmodal/frequencyError`` (Hz) and
 floor of the pixels that move most) and ``vfxmodal/mpc`` (modal phase collinearity, 0–1),
 ``vfxmodal/version`` and the analysis settings.
 
+The object a mode moves (format 3): channel ``matte`` (float32, 1 on the object, 0 elsewhere) and
+the int attribute ``vfxmodal/object`` (its label, 1, 2, ... when a plate holds several objects). A
+comp reads one part and has the mode with its object's matte; :func:`read_modes` gives the labels
+back as the mode set's ``objects``.
+
 Format version: ``vfxmodal/format`` (int) is :data:`FORMAT`. Files without it are format 1 (before
-the quality figures) and read unchanged, their figures unknown (NaN); reading any older file and
-writing it again with :func:`write_modes` upgrades it. A file of a newer format is refused with a
-message to update vfxmodal.
+the quality figures), format 2 files have no matte; both read unchanged, their unknown figures NaN
+and their objects unknown (``objects`` None); reading any older file and writing it again with
+:func:`write_modes` upgrades it. A file of a newer format is refused with a message to update
+vfxmodal.
 """
 
 from __future__ import annotations
@@ -36,8 +42,9 @@ from vfxmodal.graph.kinds import Mode, ModeSet
 from vfxmodal.io.atomic import atomic_write
 
 CHANNELS = ("x.real", "x.imag", "y.real", "y.imag")
-#: the mode-file format written (1: no format attribute, no quality figures; 2: quality figures)
-FORMAT = 2
+#: the mode-file format written (1: no format attribute, no quality figures; 2: quality figures;
+#: 3: each mode's object, its matte and label)
+FORMAT = 3
 
 
 def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
@@ -69,6 +76,8 @@ def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
         }
         if modeset.roi:
             header["vfxmodal/roi"] = str(modeset.roi)
+        if modeset.objects is not None:
+            header["vfxmodal/object"] = int(m.object)
         for k, v in modeset.attributes.items():
             header.setdefault(k, v)
         shape = m.shape
@@ -78,6 +87,10 @@ def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
             "y.real": np.ascontiguousarray(shape[:, :, 1].real, np.float32),
             "y.imag": np.ascontiguousarray(shape[:, :, 1].imag, np.float32),
         }
+        if modeset.objects is not None:
+            if modeset.objects.shape != (h, w):
+                raise ModeFileError(f"{path}: the objects are {modeset.objects.shape}, the modes {(h, w)}")
+            channels["matte"] = (modeset.objects == m.object).astype(np.float32)
         parts.append(OpenEXR.Part(header, channels, name=f"mode_{i}"))
     with atomic_write(path) as tmp:
         OpenEXR.File(parts).write(tmp)
@@ -95,6 +108,7 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
     except Exception as exc:
         raise ModeFileError(f"{path}: cannot read this EXR ({exc})") from exc
     modes, fps, roi, downscale, attrs = [], None, None, 1.0, {}
+    objects = None
     for i, part in enumerate(f.parts):
         where = f"{path}: part {i} ({part.name()!r})"
         hdr = part.header
@@ -114,8 +128,15 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
                 damping_resolved=bool(hdr.get("vfxmodal/dampingResolved", 1)),
                 power=float(hdr.get("vfxmodal/power", 0.0)),
                 **{name: float(hdr[key]) for key, name in _QUALITY.items() if key in hdr},
+                object=int(hdr.get("vfxmodal/object", 1)),
             )
         )
+        if "matte" in part.channels:
+            on = part.channels["matte"].pixels > 0.5
+            if objects is None:
+                objects = np.zeros(on.shape, np.uint8)
+            if on.shape == objects.shape:
+                objects[on] = modes[-1].object
         if i == 0:
             fps = _fps(hdr, where)
             roi = hdr.get("vfxmodal/roi")
@@ -126,7 +147,7 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
     freqs = [m.frequency for m in modes]
     if freqs != sorted(freqs):
         raise ModeFileError(f"{path}: modes are not in ascending frequency: {freqs}")
-    return ModeSet(modes=modes, fps=fps, roi=roi, downscale=downscale, attributes=attrs)
+    return ModeSet(modes=modes, fps=fps, roi=roi, downscale=downscale, attributes=attrs, objects=objects)
 
 
 def read_mode_header(path: str | os.PathLike) -> dict:
@@ -199,5 +220,6 @@ _PER_MODE = {
     "vfxmodal/power",
     "vfxmodal/roi",
     "vfxmodal/downscale",
+    "vfxmodal/object",
     *_QUALITY,
 }

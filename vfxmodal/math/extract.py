@@ -25,6 +25,7 @@ from vfxmodal.io.plate import Plate
 from vfxmodal.io.volume import DiskVolume
 from vfxmodal.math.flow import ContrastFilter, make_flow, upsample
 from vfxmodal.math.modal_fit import fit_mode, modal_coordinates
+from vfxmodal.math.object_shapes import fit_band, object_shapes
 from vfxmodal.math.peaks import (
     DEFAULT_PROMINENCE_DB,
     MIN_SNR_DB,
@@ -408,19 +409,20 @@ def _shape_test(bank: ModeBank, peak: Peak) -> ShapeTest:
     return shape_test(phi[best], floor, bank.weights)
 
 
+def _coordinates(bank: ModeBank, fields: list[np.ndarray]) -> np.ndarray:
+    """The modal filter: every frame's displacement projected on the modes' shapes on the bank's grid
+    (complex (2, N) each, rotated to real here), (T, K)."""
+    shapes = [rotate_to_real(field).real.reshape(-1) for field in fields]
+    weights = np.concatenate([bank.weights, bank.weights]).astype(np.float32)
+    return modal_coordinates(bank.volume, np.stack(shapes), weights)
+
+
 def _fit(bank: ModeBank, chosen: list[tuple[Peak, ShapeTest]]) -> list[Peak]:
     """Refine each chosen peak's frequency and damping from its modal coordinate (in place; returns the peaks)."""
-    shapes = [rotate_to_real(test.weighted).real.reshape(-1) for _, test in chosen]
-    weights = np.concatenate([bank.weights, bank.weights]).astype(np.float32)
-    q = modal_coordinates(bank.volume, np.stack(shapes), weights)
+    q = _coordinates(bank, [test.weighted for _, test in chosen])
     f0 = np.array([p.frequency for p, _ in chosen])
     for k, (peak, _) in enumerate(chosen):
-        others = np.abs(np.delete(f0, k) - f0[k])
-        half = max(5 * bank.resolution, 0.1 * f0[k])
-        if others.size:
-            half = min(half, 0.45 * float(others.min()))
-        half = max(half, 2 * bank.resolution)
-        fit = fit_mode(q[:, k], bank.fps, f0[k], half)
+        fit = fit_mode(q[:, k], bank.fps, f0[k], fit_band(f0, k, bank.resolution))
         if fit is None:
             # too short or too flat to fit: the bin, with the honest uncertainty of a bin
             peak.frequency_error = bank.resolution / 2
@@ -432,35 +434,55 @@ def _fit(bank: ModeBank, chosen: list[tuple[Peak, ShapeTest]]) -> list[Peak]:
     return [p for p, _ in chosen]
 
 
-def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
-    """Shapes of the selected peaks at the plate's analysis resolution, rotated and normalised.
+def extract_shapes(bank: ModeBank, peaks: list[Peak], *, refine: bool = True) -> ModeSet:
+    """Shapes of the selected peaks at the plate's resolution, rotated and normalised, and the
+    object's matte.
 
-    Each shape is the spectrum of the filtered displacements at the mode's fitted frequency, times a
-    per-pixel Wiener gain 1 − floor/power, so that pixels which do not rise above their own noise at
-    that frequency (flat areas, the frame's border, the rest of the frame) do not carry noise into the
-    shape. With a user mask, the shape is zero off the object.
+    With ``refine`` (the default) the plate is read once more and each shape is measured at full
+    resolution from every pixel's own intensity change with the mode, inside the matte of the
+    object the modes move (:mod:`vfxmodal.math.object_shapes`); the matte is the mode set's
+    ``objects``. A mode that moves no pixel significantly there, and every mode without ``refine``
+    (the viewer's quick look at a clicked frequency), keeps the bank's shape: the spectrum of the
+    filtered displacements at the mode's frequency times a per-pixel Wiener gain 1 − floor/power,
+    upsampled from the bank's grid. With a user mask, shapes are zero off it.
     """
     plate = bank.plate
     freqs = np.array([p.frequency for p in peaks])
     t0 = time.perf_counter()
     grid = bank.grid
     phi = dft_at(bank.volume, freqs, bank.fps)
-    modes = []
     h, w = plate.height, plate.width
+    coarse = []
     for k, peak in enumerate(peaks):
         floor = bank.noise_floor(peak.frequency)
         ratio = (np.abs(phi[k]) ** 2).sum(axis=0) / np.maximum(floor, 1e-30)
-        gain = wiener_gain(ratio)
-        shape = np.empty((h, w, 2), np.complex64)
-        for c in range(2):
-            field = (phi[k, c] * gain).reshape(grid)
-            re = upsample(np.ascontiguousarray(field.real), (h, w))
-            im = upsample(np.ascontiguousarray(field.imag), (h, w))
-            shape[:, :, c] = re + 1j * im
-        if bank.masked:
-            shape *= bank.mask[:, :, None]
-        shape = rotate_to_real(shape, bank.mask)
-        shape, _ = normalize_shape(shape, bank.mask)
+        gained = phi[k] * wiener_gain(ratio)
+        coarse.append(gained if np.any(gained) else phi[k])  # a weak mode's coordinate from its plain spectrum
+    found = _object_shapes(bank, freqs, coarse) if refine else None
+    support = bank.mask if found is None or not found.matte.any() else found.matte.astype(np.float32)
+    modes = []
+    for k, peak in enumerate(peaks):
+        if found is not None and found.resolved[k]:
+            shape = found.shapes[k]
+        else:
+            if found is not None:
+                log.info(
+                    "mode %d (%.4g Hz): no pixel's intensity follows it at full resolution; its shape is the "
+                    "bank's, smoothed over %.0f px",
+                    k,
+                    peak.frequency,
+                    bank.settings.get("sigmaPixels", 0.0),
+                )
+            shape = np.empty((h, w, 2), np.complex64)
+            for c in range(2):
+                field = coarse[k][c].reshape(grid)
+                re = upsample(np.ascontiguousarray(field.real), (h, w))
+                im = upsample(np.ascontiguousarray(field.imag), (h, w))
+                shape[:, :, c] = re + 1j * im
+            if bank.masked:
+                shape *= bank.mask[:, :, None]
+        shape = rotate_to_real(shape, support)
+        shape, _ = normalize_shape(shape, support if found is None or not found.resolved[k] else None)
         modes.append(
             Mode(
                 _f32(peak.frequency),
@@ -495,7 +517,45 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak]) -> ModeSet:
         "vfxmodal/fpsSource": plate.fps_source,
     }
     attributes.update({f"vfxmodal/{k}": v for k, v in bank.settings.items()})
-    return ModeSet(modes, plate.fps_fraction, str(plate.roi) if plate.roi else None, plate.downscale, attributes)
+    objects = found.matte.astype(np.uint8) if found is not None and found.matte.any() else None
+    return ModeSet(
+        modes, plate.fps_fraction, str(plate.roi) if plate.roi else None, plate.downscale, attributes, objects
+    )
+
+
+def _object_shapes(bank: ModeBank, freqs: np.ndarray, coarse: list[np.ndarray]):
+    """The second pass (:func:`~vfxmodal.math.object_shapes.object_shapes`) over the plate, or over
+    the mask's bounding box: the modes' coordinates come from the bank's modal filter on its shapes."""
+    from vfxmodal.math.flow import object_region
+
+    # each shape at unit norm: the modal filter's regularisation is relative to the strongest
+    q = _coordinates(bank, [c / max(float(np.linalg.norm(c)), 1e-30) for c in coarse])
+    plate = bank.plate
+    frames = plate.iter_luma()
+    rest = next(frames)
+    frames.close()
+    # with a mask, its bounding box and a margin of the picture around it (the matte's refinement
+    # compares the object with the still background next to it)
+    region = object_region(bank.mask, 32, 64) if bank.masked else None
+    t0 = time.perf_counter()
+    found = object_shapes(
+        plate.iter_luma,
+        q,
+        bank.fps,
+        freqs,
+        bank.resolution,
+        rest,
+        plate.read_rgb(),
+        mask=bank.mask if bank.masked else None,
+        region=region,
+    )
+    log.info(
+        "object: %d px (%.1f %% of the frame), shapes at full resolution in %.1f s",
+        found.matte.sum(),
+        100 * found.matte.mean(),
+        time.perf_counter() - t0,
+    )
+    return found
 
 
 def _finite(v: float) -> float | None:

@@ -109,6 +109,29 @@ def _line(x: np.ndarray, y: np.ndarray, w: np.ndarray, corr: float) -> tuple[flo
     return float(a), float(b), se, r2
 
 
+def _band(q: np.ndarray, fps: float, frequency: float, half_band: float):
+    """The analytic, band-limited signal of ``q`` around ``frequency`` (see :func:`band_limited`), with
+    the zero-padded spectrum, the band's gains and the padded length."""
+    t = len(q)
+    q = np.asarray(q, np.float64) - float(np.mean(q))
+    n = scipy.fft.next_fast_len(2 * t)
+    spec = scipy.fft.rfft(q, n)
+    f = np.fft.rfftfreq(n, 1.0 / fps)
+    dist = np.abs(f - frequency)
+    band = np.clip((1.5 * half_band - dist) / (0.5 * half_band), 0.0, 1.0)
+    band = 0.5 - 0.5 * np.cos(np.pi * band)  # flat within ±half_band, raised-cosine edges
+    one_sided = np.zeros(n, complex)
+    one_sided[: len(f)] = spec * band
+    return scipy.fft.ifft(one_sided)[:t] * 2, spec, band, n
+
+
+def band_limited(q: np.ndarray, fps: float, frequency: float, half_band: float) -> np.ndarray:
+    """A mode's motion over time as an analytic signal z (T,) complex: ``q`` (T,) with its mean
+    removed, kept within ±``half_band`` Hz of ``frequency`` (raised-cosine edges out to 1.5×) and its
+    negative frequencies dropped, so that Re z ≈ q in that band and |z| is its envelope."""
+    return _band(q, fps, frequency, half_band)[0]
+
+
 def fit_mode(q: np.ndarray, fps: float, frequency: float, half_band: float) -> ModalFit | None:
     """Frequency and damping of one mode from its modal coordinate (see :func:`_fit_once`); the band is
     centred again on the first estimate, so that the starting bin does not pull the result."""
@@ -137,16 +160,8 @@ def _fit_once(q: np.ndarray, fps: float, frequency: float, half_band: float) -> 
     ModalFit, or None when the band-limited signal is too short or too flat to fit.
     """
     t = len(q)
-    q = np.asarray(q, np.float64) - float(np.mean(q))
-    n = scipy.fft.next_fast_len(2 * t)
-    spec = scipy.fft.rfft(q, n)
+    z, spec, band, n = _band(q, fps, frequency, half_band)
     f = np.fft.rfftfreq(n, 1.0 / fps)
-    dist = np.abs(f - frequency)
-    band = np.clip((1.5 * half_band - dist) / (0.5 * half_band), 0.0, 1.0)
-    band = 0.5 - 0.5 * np.cos(np.pi * band)  # flat within ±half_band, raised-cosine edges
-    one_sided = np.zeros(n, complex)
-    one_sided[: len(f)] = spec * band
-    z = scipy.fft.ifft(one_sided)[:t] * 2  # analytic, band-limited modal coordinate
     corr_full = np.zeros(n, complex)
     corr_full[: len(f)] = np.abs(spec) ** 2 * band**2
     r = scipy.fft.ifft(corr_full)[:t] / (t - np.arange(t))  # unbiased correlation estimate

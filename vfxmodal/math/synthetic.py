@@ -98,7 +98,8 @@ class SyntheticScene:
     frequencies, dampings : ndarray, shape (K,)
         Every mode of every bar, in the order of ``shapes``.
     shapes : ndarray of float32, shape (K, H, W, 2)
-        Real mode shapes (x, y) in px per unit modal coordinate, zero off their bar.
+        Real mode shapes (x, y) in px per unit modal coordinate on every pixel their bar covers
+        (its anti-aliased edge too), zero off it.
     owner : ndarray of int, shape (K,)
         Index of the bar each mode belongs to.
     q : ndarray, shape (frames, K)
@@ -158,7 +159,7 @@ class SyntheticScene:
                 owner.append(bi)
             tex = 0.5 + 0.2 * band_limited_texture((h, w), rng)
             alpha = _bar_alpha(xx, yy, bar)
-            bar_masks.append(alpha > 0.5)
+            bar_masks.append(alpha > 0)  # every pixel the bar covers, its anti-aliased edge too, moves with it
             mask = np.maximum(mask, (alpha > 0.5).astype(np.float32))
             self._layers.append(
                 (ndi.spline_filter(tex, order=3), alpha.astype(np.float32), np.array(bar.color, np.float32))
@@ -417,6 +418,18 @@ def ambient_bar_scene(frames: int = 540, fps: float = 60.0, seed: int = 21) -> S
     return SyntheticScene(384, 216, frames, fps, [bar], 0.004, seed, "kicks")
 
 
+def padded_mask(scene: SyntheticScene, pad: int) -> np.ndarray:
+    """The scene's mask grown by ``pad`` px all round (float32, 0 or 1): a mask drawn generously."""
+    size = 2 * int(pad) + 1
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    return cv2.dilate((scene.mask > 0.5).astype(np.uint8), disk).astype(np.float32)
+
+
+def coverage(scene: SyntheticScene) -> list[np.ndarray]:
+    """Each bar's coverage at rest, float32 (H, W) in [0, 1] (1 inside, a ~1 px ramp at its edge)."""
+    return [alpha for _, alpha, _ in scene._layers]
+
+
 def ambient_two_bar_scene(frames: int = 600, fps: float = 60.0, seed: int = 22) -> SyntheticScene:
     """Two independent bars kicked at random, 10 s at 60 fps: the upper one rings at 1.9 Hz (1.6 px at
     the tip) and 5.3 Hz (0.3 px), the shorter lower one at 2.6 Hz with 0.12 px, 20 dB under its
@@ -427,3 +440,24 @@ def ambient_two_bar_scene(frames: int = 600, fps: float = 60.0, seed: int = 22) 
         Bar(0.08 * w, 0.7 * w, 0.72 * h, 0.13 * h, [(2.6, 0.01, 0.2)], color=(0.5, 0.9, 0.45)),
     ]
     return SyntheticScene(w, h, frames, fps, bars, 0.004, seed, "kicks")
+
+
+def string_scene(frames: int = 480, fps: float = 60.0, seed: int = 3) -> SyntheticScene:
+    """Three thin bright strings (3 px) across a textured background, each kicked at random in one mode
+    of its own (3.1, 4.7 and 7.3 Hz, 0.8 px at the free end), 8 s at 60 fps: structures a few pixels
+    wide, whose motion is only seen across them."""
+    w, h = 320, 200
+    strings = [
+        Bar(0.05 * w, 0.95 * w, y, 3.0, [(f, 0.01, 0.8)], color=(1.6, 1.55, 1.4))
+        for y, f in ((60, 3.1), (100, 4.7), (140, 7.3))
+    ]
+    return SyntheticScene(w, h, frames, fps, strings, 0.004, seed, "kicks")
+
+
+def beam_in_wide_mask_scene(frames: int = 480, fps: float = 60.0, seed: int = 1) -> SyntheticScene:
+    """A 16 px beam kicked at random in three bending modes (2.3, 6.4 and 12.1 Hz at 1, 0.35 and 0.2 px
+    at the tip) over a textured background, 8 s at 60 fps: analysed in a mask much wider than it
+    (:func:`padded_mask`)."""
+    w, h = 320, 200
+    beam = Bar(0.1 * w, 0.88 * w, 0.5 * h, 16, [(2.3, 0.012, 1.0), (6.4, 0.008, 0.35), (12.1, 0.006, 0.2)])
+    return SyntheticScene(w, h, frames, fps, [beam], 0.004, seed, "kicks")
