@@ -22,7 +22,7 @@ class Selector(NodeType):
         ),
     }
     output = "modes"
-    version = 2  # 2: shape tests, pole fit, quality figures (cache entries of 1 are not reused)
+    version = 3  # 3: shapes at full resolution and the objects (2: shape tests, pole fit, quality figures)
     persist = True
 
     def check(self, chk):

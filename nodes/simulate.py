@@ -6,6 +6,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
+from vfxmodal.graph.kinds import Trajectory
 from vfxmodal.io.plate import Roi
 from vfxmodal.math.simulate import run
 from vfxmodal.math.synthesis import ModalBasis
@@ -24,8 +25,9 @@ class Simulate(NodeType):
     op = "simulate"
     doc = (
         "Modal dynamics over the shot's frames with the exact discrete solution of Eq. 5 (stable at any "
-        "frame rate). time_scale is simulated seconds per second of playback: 24/1000 plays a 1000 fps "
-        "capture in slow motion at 24 fps."
+        "frame rate), and one frame either side (at rest before the first; the motion after the last) for "
+        "the motion vectors of the first and last frames. time_scale is simulated seconds per second of "
+        "playback: 24/1000 plays a 1000 fps capture in slow motion at 24 fps."
     )
     inputs = {"modes": Input("modes", "the modal basis"), "forces": Input("forces", "force tracks", True, True)}
     params = {
@@ -70,9 +72,11 @@ class Simulate(NodeType):
         def shape_at(p):  # plate pixels → the mode file's grid
             return basis.at((p[0] - x0) / ds, (p[1] - y0) / ds) * ds
 
-        frames = list(range(ctx.shot.frames[0], ctx.shot.frames[-1] + 1))
+        # one frame past the shot's last, so that its last frame's motion to the next (a warp's
+        # forward vectors) is the motion that follows; before its first the object is at rest
+        frames = list(range(ctx.shot.frames[0], ctx.shot.frames[-1] + 2))
         sources = [src for item in ctx.input("forces") for src in (item if isinstance(item, list) else [item])]
-        return run(
+        traj = run(
             basis.frequencies,
             dampings,
             shape_at,
@@ -82,6 +86,8 @@ class Simulate(NodeType):
             per_mode(ctx.value("mass"), k, "mass"),
             scale,
         )
+        rest = np.zeros((1, *traj.state.shape[1:]))
+        return Trajectory([frames[0] - 1, *traj.frames], np.concatenate([rest, traj.state]), traj.omega)
 
 
 NODE = Simulate

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from vfxmodal import read_modes, write_modes
+from vfxmodal import Plate, read_mask, read_modes, write_modes
 from vfxmodal.app.cli import main
 from vfxmodal.errors import ModeFileError
 from vfxmodal.io.modefile import Mode, ModeSet
@@ -40,6 +40,11 @@ def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path
     for name in ("spectrum.png", "modes.png", "spectrum.csv"):
         assert (tmp_path / "report" / name).stat().st_size > 0
     assert cv2.imread(str(tmp_path / "report" / "modes.png")).shape[1] == 3 * 360
+    # the object's matte beside the mode file: the bar (not the mask's every pixel), given back with --mask
+    matte = read_mask(tmp_path / "modes.matte.png", Plate(video, fps=60))
+    bar = scene.mask > 0.5
+    assert (matte[bar] > 0.5).mean() > 0.9 and (matte[~bar] > 0.5).sum() == 0  # measured 0.99, 0
+    assert np.array_equal(matte > 0.5, modes.objects > 0)
     if CHECKER.exists():
         js = tmp_path / "modes.json"
         js.write_text(res.stdout)
@@ -100,6 +105,19 @@ def test_mode_file_round_trip_and_bad_files(tmp_path):
     assert [m.frequency for m in back.modes] == [3.25, 9.5]  # written in ascending frequency
     assert np.array_equal(back.modes[1].shape, shapes[0]) and not back.modes[1].damping_resolved
     assert back.roi == "1,2,12,8" and back.fps == 1000
+    assert back.objects is None  # no object known: no matte channel
+    # format 3: each part carries its object's matte and label; the labels come back as objects
+    objects = np.zeros((8, 12), np.uint8)
+    objects[1:4, 2:9], objects[5:7, 1:11] = 1, 2
+    two = ModeSet([Mode(3.25, 0.02, shapes[1], object=2), Mode(9.5, 0.01, shapes[0])], fps=1000, objects=objects)
+    write_modes(path, two)
+    back = read_modes(path)
+    assert np.array_equal(back.objects, objects) and [m.object for m in back.modes] == [2, 1]
+    import OpenEXR
+
+    part = OpenEXR.File(str(path), separate_channels=True).parts[0]
+    assert part.header["vfxmodal/format"] == 3 and part.header["vfxmodal/object"] == 2
+    assert np.array_equal(part.channels["matte"].pixels, (objects == 2).astype(np.float32))
     (tmp_path / "bad.exr").write_bytes(b"nope")
     with pytest.raises(ModeFileError, match="bad.exr"):
         read_modes(tmp_path / "bad.exr")

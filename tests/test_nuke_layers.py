@@ -96,13 +96,14 @@ def test_the_stmap_redoes_the_warp(rendered, demo_plate):
 
 
 def test_vectors_are_the_motion_to_the_next_and_previous_frame(rendered):
-    """forward = D(n+1) − D(n) at the source pixel shown, y up (the issue asks 0.01 px); backward likewise."""
+    """forward = D(n+1) − D(n) at the source pixel shown, y up (the issue asks 0.01 px); backward likewise,
+    on the shot's first and last frames too, read back from the EXR."""
     from vfxmodal.math.synthesis import ModalBasis
 
     graph, out = rendered["rest"]
     basis = ModalBasis(graph.evaluate("modes", 1001))
     sim = graph.evaluate("sim", 1001)
-    for f in (1005, 1016, 1022):
+    for f in (1001, 1005, 1016, 1022, 1030):  # the shot's first and last frames too
         ch, _ = read(out / f"n.{f}.exr")
         ys, xs = np.mgrid[120:150:3, 380:440:4]
         for name, other in (("forward", f + 1), ("backward", f - 1)):
@@ -114,8 +115,11 @@ def test_vectors_are_the_motion_to_the_next_and_previous_frame(rendered):
                 want = [ndi.map_coordinates(step[..., c], [[sy], [sx]], order=1)[0] for c in (0, 1)]
                 got = np.array([ch[f"{name}.u"][y, x], -ch[f"{name}.v"][y, x]])
                 assert np.abs(got - want).max() < 1e-4, (name, f, x, y, got, want)  # measured < 1e-6 px
-    ch, _ = read(out / "n.1030.exr")  # the last frame: no next frame
-    assert np.abs(ch["forward.u"]).max() == 0 and np.abs(ch["backward.v"]).max() > 0
+    # the last frame's forward vectors are the motion that follows it (the simulation runs a frame on),
+    # and the first frame's backward ones the motion from rest before it (the pull starts at 1001)
+    ch, _ = read(out / "n.1030.exr")
+    assert np.abs(ch["forward.u"]).max() > 0.01 and np.abs(ch["backward.v"]).max() > 0
+    assert sim.frames[0] == 1000 and sim.frames[-1] == 1031 and not sim.state[0].any()
 
 
 def test_the_element_has_its_own_alpha_over_the_live_plate(rendered):
