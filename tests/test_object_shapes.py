@@ -5,6 +5,7 @@ object is on pixels its bar does not cover at all; "on" it, on pixels it covers,
 edge included).
 """
 
+import cv2
 import numpy as np
 import pytest
 
@@ -134,3 +135,47 @@ def test_still_pixels_beside_a_moving_one_are_not_significant():
     assert gains[0, 0] > 0.9 and gains[1, 1] > 0.9
     assert gains[1, 0] == 0 and gains[0, 1] == 0 and gains[:, 2].max() == 0
     assert c[0, 0, 3] / c[0, 0, 0] == pytest.approx(2.0, rel=0.05)  # linear in the motion, same phase
+
+
+def pull_coupling(modes, scene, point, direction=(0.0, 1.0)):
+    """Pull ``point`` 2 px along ``direction`` (the state of Eq. 15-16): the largest motion of the other
+    beam over the pulled one's."""
+    from vfxmodal.math.simulate import _pulled_state
+
+    x, y = point
+    d = np.asarray(direction)
+    c = np.array([m.shape[y, x] @ d for m in modes])
+    omega = 2 * np.pi * np.array([m.frequency for m in modes])
+    state = _pulled_state(c, 2.0, omega, "displacement")
+    q = state[:, 0] - 1j * state[:, 1] / omega
+    disp = np.abs(np.tensordot(q, np.stack([m.shape for m in modes]), axes=1).real).max(-1)
+    cover = coverage(scene)
+    mine = int(cover[1][y, x] > 0.5)
+    return float(disp[cover[1 - mine] > 0.5].max() / disp[cover[mine] > 0.5].max())
+
+
+def test_two_objects_with_nearly_the_same_spectrum_are_told_apart_by_two_masks(tmp_path):
+    """Fundamentals 2 % apart (2.0 and 2.04 Hz; a bin is 0.067 Hz): with one mask over both they are one
+    mode, and pulling one beam moves the other as much; with a mask each, two modes, each on its own
+    beam, and pulling one leaves the other still."""
+    from vfxmodal.math.synthetic import close_pair_scene
+
+    scene = close_pair_scene()
+    path = write_video(tmp_path / "pair.mp4", scene, "h264-crf23")
+    plate = Plate(path, fps=scene.fps)
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
+    masks = [cv2.dilate((c > 0).astype(np.uint8), disk).astype(np.float32) for c in coverage(scene)]  # 4 px over
+    tip_upper = (int(scene.bars[0].x1) - 6, int(scene.bars[0].y))
+    one = extract_modes(plate, mask=np.maximum(*masks), count=1).modeset
+    coupled = pull_coupling(one.modes, scene, tip_upper)
+    print(f"one mask: {[round(m.frequency, 3) for m in one.modes]}, the other beam moves {coupled:.0%} as much")
+    assert coupled > 0.8  # measured 1.20: one mode (2.042 Hz) over both
+    two = extract_modes(plate, mask=masks, count=1).modeset
+    assert len(two.modes) == 2 and sorted(m.object for m in two.modes) == [1, 2]
+    for m in two.modes:
+        own, off = shares(scene, m.shape)
+        assert own[m.object - 1] >= 0.95 and abs(m.frequency - scene.frequencies[m.object - 1]) < 0.03, (own, m)
+    assert set(np.unique(two.objects)) == {0, 1, 2}
+    apart = pull_coupling(two.modes, scene, tip_upper)
+    print(f"two masks: {[round(m.frequency, 3) for m in two.modes]}, the other beam moves {apart:.1%} as much")
+    assert apart <= 0.001  # measured 0 (1.986 and 2.045 Hz, each zero off its beam; the issue asks <= 2 %)

@@ -57,7 +57,9 @@ def _add_plate_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--downscale", type=_positive("--downscale"), default=1.0, help="shrink factor >= 1 (default 1)")
     p.add_argument(
         "--mask",
-        help="PNG the size of the plate, white where the object is; shapes are zero outside it (default: whole frame)",
+        action="append",
+        help="PNG the size of the plate, white where the object is (default: the whole frame); given several "
+        "times, one per object: each gets its own modes, on it alone",
     )
 
 
@@ -227,7 +229,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
         raise ParameterError(f"-o: a mode file is an EXR; got {args.output!r}")
     freqs = parse_frequency_list(args.freqs) if args.freqs else None
     plate = Plate(args.plate, fps=args.fps, frames=args.frames, roi=args.roi, downscale=args.downscale)
-    mask = read_mask(args.mask, plate) if args.mask else None
+    masks = [read_mask(m, plate) for m in args.mask or []]
+    mask = masks if len(masks) > 1 else masks[0] if masks else None
     with _analysis_chunks(args) as chunks:
         analysis = _extract(plate, mask, args, freqs, chunks)
     write_modes(args.output, analysis.modeset)

@@ -9,6 +9,7 @@ fits, shapes — reads it a block at a time. Frames are measured on all cores, a
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections import deque
@@ -593,6 +594,7 @@ class Analysis:
                     "power": m.power,
                     "snr_db": _finite(m.snr_db),
                     "mpc": _finite(m.mpc),
+                    "object": m.object,
                 }
                 for m in self.modeset.modes
             ],
@@ -601,7 +603,7 @@ class Analysis:
 
 def extract_modes(
     plate: Plate,
-    mask: np.ndarray | None = None,
+    mask: np.ndarray | list[np.ndarray] | None = None,
     method: str = "phase",
     sigma: float = DEFAULT_SIGMA,
     fmin: float | None = None,
@@ -615,11 +617,68 @@ def extract_modes(
     memory_limit: float = DEFAULT_MEMORY_LIMIT,
     chunks=None,
 ) -> Analysis:
-    """The whole analysis of a plate; see :func:`compute_mode_bank` and :func:`select_peaks`."""
+    """The whole analysis of a plate; see :func:`compute_mode_bank` and :func:`select_peaks`.
+
+    ``mask`` may be a list of masks, one per object: the flow is measured once over all of them, and
+    each object gets its own spectra, its own picks (up to ``count`` each) and shapes on it alone,
+    so that two objects with nearly the same spectrum (the paper's "dinos") are two sets of modes
+    and a force on one leaves the others still. Its modes carry the object's label (1, 2, ... in the
+    order given) and the mode set's ``objects`` is the label image.
+    """
     check_selection(plate.fps, fmin, fmax, count, freqs)
-    bank = compute_mode_bank(plate, mask, method, sigma, levels, scales, memory_limit, chunks)
-    try:
-        peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
-    except SelectionError as exc:
-        raise SelectionError(f"{plate.path}: {exc}") from None
-    return Analysis(bank, peaks, extract_shapes(bank, peaks))
+    masks = list(mask) if isinstance(mask, list | tuple) else None
+    if masks is not None and len(masks) == 1:
+        mask, masks = masks[0], None
+    if masks is None:
+        bank = compute_mode_bank(plate, mask, method, sigma, levels, scales, memory_limit, chunks)
+        try:
+            peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
+        except SelectionError as exc:
+            raise SelectionError(f"{plate.path}: {exc}") from None
+        return Analysis(bank, peaks, extract_shapes(bank, peaks))
+    union = np.max(np.stack([np.asarray(m, np.float32) for m in masks]), axis=0)
+    bank = compute_mode_bank(plate, union, method, sigma, levels, scales, memory_limit, chunks)
+    parts, all_peaks = [], []
+    for i, m in enumerate(masks, 1):
+        part = object_bank(bank, m)
+        try:
+            peaks = select_peaks(part, fmin, fmax, count, freqs, min_prominence_db, min_separation)
+        except SelectionError as exc:
+            raise SelectionError(f"{plate.path}: object {i} (mask {i}): {exc}") from None
+        log.info("object %d: %s", i, ", ".join(f"{p.frequency:.4g} Hz" for p in peaks))
+        parts.append((i, extract_shapes(part, peaks)))
+        all_peaks += peaks
+    return Analysis(bank, sorted(all_peaks, key=lambda p: p.frequency), merge_objects(parts))
+
+
+def object_bank(bank: ModeBank, mask: np.ndarray) -> ModeBank:
+    """The bank of one object of several: the same displacements, weighed by that object's mask
+    (its own power and detection spectra, its own noise floor)."""
+    h, w = bank.mask.shape
+    mask = np.asarray(mask, np.float32)
+    if mask.shape != (h, w):
+        raise ParameterError(f"mask: expected {w}x{h} at analysis resolution, got {mask.shape[1]}x{mask.shape[0]}")
+    grid = bank.grid
+    share = cv2.resize(mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA).reshape(-1)
+    union = cv2.resize(bank.mask, (grid[1], grid[0]), interpolation=cv2.INTER_AREA).reshape(-1)
+    weights = (bank.weights * np.where(union > 0, share / np.maximum(union, 1e-12), 0.0)).astype(np.float32)
+    snr, floor = detection_spectrum(bank.volume, weights)
+    return dataclasses.replace(
+        bank, power=power_spectrum(bank.volume, weights), snr=snr, floor=floor, weights=weights, mask=mask
+    )
+
+
+def merge_objects(parts: list[tuple[int, ModeSet]]) -> ModeSet:
+    """One mode set from each object's (label, modes): the modes in ascending frequency, each with its
+    object's label, and the label image (a pixel of two objects' mattes goes to the later one)."""
+    first = parts[0][1]
+    objects = np.zeros(first.shape, np.uint8)
+    modes = []
+    for label, ms in parts:
+        for m in ms.modes:
+            m.object = label
+            modes.append(m)
+        if ms.objects is not None:
+            objects[ms.objects > 0] = label
+    modes.sort(key=lambda m: m.frequency)
+    return dataclasses.replace(first, modes=modes, objects=objects if objects.any() else None)

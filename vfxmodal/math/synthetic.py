@@ -461,3 +461,15 @@ def beam_in_wide_mask_scene(frames: int = 480, fps: float = 60.0, seed: int = 1)
     w, h = 320, 200
     beam = Bar(0.1 * w, 0.88 * w, 0.5 * h, 16, [(2.3, 0.012, 1.0), (6.4, 0.008, 0.35), (12.1, 0.006, 0.2)])
     return SyntheticScene(w, h, frames, fps, [beam], 0.004, seed, "kicks")
+
+
+def close_pair_scene(frames: int = 900, fps: float = 60.0, seed: int = 4, apart: float = 0.02) -> SyntheticScene:
+    """Two like beams, one above the other, kicked at random, whose fundamentals are ``apart`` (2 %)
+    from each other (2.0 and 2.04 Hz, 1 px at the tip), 15 s at 60 fps: the paper's "dinos" case,
+    two objects with nearly the same spectrum."""
+    w, h = 320, 240
+    beams = [
+        Bar(0.08 * w, 0.9 * w, 0.3 * h, 0.13 * h, [(2.0, 0.008, 1.0)]),
+        Bar(0.08 * w, 0.9 * w, 0.72 * h, 0.13 * h, [(2.0 * (1 + apart), 0.008, 1.0)], color=(0.5, 0.9, 0.45)),
+    ]
+    return SyntheticScene(w, h, frames, fps, beams, 0.004, seed, "kicks")
