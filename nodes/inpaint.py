@@ -10,7 +10,11 @@ from vfxmodal.math.synthesis import inpaint
 
 class Inpaint(NodeType):
     op = "inpaint"
-    doc = "Fills pixels marked in the holes.A layer; the layer is kept so comps can see what was filled."
+    doc = (
+        "Fills the holes.A pixels the warp left empty (alpha 0: over the rest frame or nothing; over the live "
+        "plate the warp fills them from the object's clean plate); a clean input fills every hole from it. "
+        "The layer is kept so comps can see what was uncovered."
+    )
     inputs = {
         "image": Input("image", "a warped image with a holes layer"),
         "clean": Input("clip", "a clean plate (method clean)", optional=True),
@@ -48,7 +52,12 @@ class Inpaint(NodeType):
                 raise ParameterError("method clean needs the clean input connected")
             frame = ctx.value("clean_plate_frame")
             clean = clip.rgba(frame if frame is not None else ctx.frame - clip.offset)
-        filled = inpaint(img.rgba, img.layers["holes.A"] > 0.5, ctx.value("method"), ctx.value("radius"), clean)
+        holes = img.layers["holes.A"] > 0.5
+        if clean is None:
+            # a warp over the live plate has filled its holes from the object's clean plate already;
+            # Telea would pull the moved object's colours back into them
+            holes &= img.rgba[:, :, 3] <= 0
+        filled = inpaint(img.rgba, holes, ctx.value("method"), ctx.value("radius"), clean)
         return Image(filled, dict(img.layers))
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import Image
-from vfxmodal.math.synthesis import ELEMENT_PLANES, ModalBasis, Motion, element, splat, support
+from vfxmodal.math.synthesis import ELEMENT_PLANES, ModalBasis, Motion, clean_plate, element, over_clean, splat, support
 
 #: the layers a warp writes (EXR channel names)
 LAYERS = ELEMENT_PLANES
@@ -24,7 +24,8 @@ class Warp(NodeType):
     doc = (
         "Warps the object of the rest frame by the simulated displacement (Eq. 18) and lays it, with its "
         "own premultiplied alpha (the matte, or where the modes move anything), over the live plate frame "
-        "(background: plate), the rest frame (rest) or nothing (none: the element alone). Layers (px, y up, "
+        "with the filmed object removed under it (background: plate), the rest frame (rest) or nothing "
+        "(none: the element alone). Layers (px, y up, "
         "Nuke's meanings): forward.u/v and backward.u/v (motion to the next/previous frame), displacement.x/y "
         "(from rest), stmap.u/v (Nuke STMap), holes.A (uncovered), matte.A (the object)."
     )
@@ -41,7 +42,8 @@ class Warp(NodeType):
         "background": Param(
             "choice",
             "plate",
-            "under the warped object: plate (the live plate frame), rest (the rest frame) or none",
+            "under the warped object: plate (the live plate frame, the filmed object removed from under the "
+            "element), rest (the rest frame) or none",
             choices=("plate", "rest", "none"),
         ),
         "matte": Param(
@@ -95,7 +97,14 @@ class Warp(NodeType):
             for name, other in (("following", frame + 1), ("preceding", frame - 1))
         }
         background = ctx.value("background")
-        live = clip.rgba(_plate_frame(clip, frame)) if background == "plate" else None
+        live = None
+        if background == "plate":
+            # under the element the filmed object is removed, so it never shows where the element left it
+            clean, weight = ctx.memo(
+                ("clean", ctx.input_hash("image"), rest_frame, ctx.input_hash("modes"), matte_path, size),
+                lambda: clean_plate(rest, matte),
+            )
+            live = over_clean(clip.rgba(_plate_frame(clip, frame)), clean, weight)
         rgba, planes = element(rest, d, fwd, holes, matte, **near, live=live, background=background)
         return Image(rgba, dict(zip(LAYERS, planes, strict=True)))
 

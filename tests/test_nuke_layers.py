@@ -13,6 +13,7 @@ import scipy.ndimage as ndi
 
 from vfxmodal.graph.render_loop import render
 from vfxmodal.graph.shot import load_shot
+from vfxmodal.math.synthesis import clean_plate, over_clean
 
 oiio = pytest.importorskip("OpenImageIO", reason="OpenImageIO reads the renders as a comp would (test extra)")
 
@@ -133,9 +134,15 @@ def test_the_element_has_its_own_alpha_over_the_live_plate(rendered):
     assert alpha[135, 300] == 1 and alpha[20, 20] == 0  # on the bar; far above it
     rgb = np.dstack([elem[c] for c in "RGB"])
     assert (rgb <= alpha[..., None] + 1e-6).all()  # premultiplied (colour in [0, 1])
-    live = graph_p.evaluate("plate", f).rgba(f)
+    clip = graph_p.evaluate("plate", f)
+    live = clip.rgba(f)
+    # under the element: the live frame with the filmed object removed (the clean plate of its rest frame)
+    modes = graph_p.evaluate("modes", f)
+    rest = clip.rgba(clip.plate().first_frame)
+    under = over_clean(live, *clean_plate(rest, (modes.objects > 0).astype(np.float32)))
     comp = np.dstack([over[c] for c in "RGB"])
-    want = rgb + live[..., :3] * (1 - alpha[..., None])
+    want = rgb + under[..., :3] * (1 - alpha[..., None])
     assert np.abs(comp - want).max() < 1e-6 and (over["A"] == 1).all()
-    bg = alpha == 0  # off the object: the live plate frame itself
-    assert np.array_equal(comp[bg], live[..., :3][bg])
+    near = cv2.dilate(((modes.objects > 0) | (alpha > 0)).astype(np.uint8), np.ones((15, 15), np.uint8)) > 0
+    assert np.array_equal(comp[~near], live[..., :3][~near])  # beyond the object's reach: the live plate itself
+    assert not np.array_equal(comp[near], live[..., :3][near])  # the filmed bar does not show under the pulled one

@@ -129,9 +129,28 @@ def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir
     graph = load_shot(scene, variables={"FOOTAGE": str(real_dir), "OUT": str(tmp_path)}, cache_dir=tmp_path / "c")
     result = render(graph, frames=list(range(1001, 1012)))
     assert not result.failed and len(result.written) == 11
-    u = OpenEXR.File(str(tmp_path / "fork_pluck.1011.exr"), separate_channels=True).channels()["displacement.x"].pixels
+    ch = OpenEXR.File(str(tmp_path / "fork_pluck.1011.exr"), separate_channels=True).channels()
+    u = ch["displacement.x"].pixels
     left, right = u[60:300, 298:318].mean(), u[60:300, 348:372].mean()
     assert left < -1.0 and right > 1.0, (left, right)  # 4 px pull on the left tine, the right answers
+    # no ghost: where the pulled tines left their place at rest, the comp shows the backdrop, not the
+    # filmed tine (the share of the tine's darkness there: measured 0.8 %, p90 4 %; 14 %, p90 43 % when
+    # the live plate lay under the element)
+    plate = Plate(real_dir / "tuningfork_64hz_1000fps.mp4", fps=1000)
+    rest, live = plate.read_linear_rgb(1).mean(-1), plate.read_linear_rgb(11)
+    at_rest = OpenEXR.File(str(tmp_path / "fork_pluck.1001.exr"), separate_channels=True).channels()["matte.A"].pixels
+    tines = np.zeros(rest.shape, bool)
+    tines[:, 250:400] = rest[:, 250:400] < np.median(rest) - 0.08
+    left_behind = tines & (at_rest > 0.5) & (ch["matte.A"].pixels < 0.01)
+    backdrop, tine = np.median(rest[:, 250:400][~tines[:, 250:400]]), np.median(rest[tines])
+    comp = np.dstack([ch[c].pixels for c in "RGB"]).astype(np.float32)
+    ghost = (backdrop - comp.mean(-1)[left_behind]) / (backdrop - tine)
+    assert left_behind.sum() > 200 and ghost.mean() < 0.03 and np.percentile(ghost, 90) < 0.08, ghost.mean()
+    # and beyond the object's reach the comp is the live plate (within half-float rounding)
+    import cv2
+
+    reach = cv2.dilate(((at_rest > 0) | (ch["matte.A"].pixels > 0)).astype(np.uint8), np.ones((15, 15), np.uint8))
+    assert np.abs(comp - live)[reach == 0].max() < 2 / 255
 
 
 def test_the_whole_64hz_fork_frame_at_500fps_has_one_mode_on_the_tines(real_dir):

@@ -553,3 +553,60 @@ def inpaint(
 
 #: pixels past the inpainting radius kept around the holes (OpenCV's own border and rounding)
 INPAINT_MARGIN = 4
+
+
+#: how far beyond its matte at rest the live plate's own object may reach (its filmed motion), px
+LIVE_REACH = 4
+#: the width of the ramp from the clean plate back to the live plate, px
+CLEAN_FEATHER = 2
+
+
+def clean_plate(rest: np.ndarray, matte: np.ndarray, *, radius: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+    """The background under an object: its rest frame with the object removed, and where to use it.
+
+    Under a warped element the live plate still holds the filmed object, which shows wherever the
+    element has moved off it or is partly transparent (a thin line at the matte's edge, a copy in
+    the holes). This plate replaces it: inside the matte (grown by 2 px, the object's anti-aliased
+    edge) the rest frame is inpainted (OpenCV Telea) from the background around it, never from the
+    object's own colours; beside the object, as far as the live object may reach
+    (:data:`LIVE_REACH`), it is the rest frame's background, still; a ramp of
+    :data:`CLEAN_FEATHER` px leads back to the live plate.
+
+    Parameters
+    ----------
+    rest : ndarray of float32, shape (H, W, 4)
+        The rest frame, RGBA.
+    matte : ndarray of float32, shape (H, W)
+        The object's matte at rest (any value above 1/255 is the object).
+    radius : float
+        Telea's neighbourhood, px.
+
+    Returns
+    -------
+    clean : ndarray of float32, shape (H, W, 4)
+    weight : ndarray of float32, shape (H, W)
+        1 where ``clean`` replaces the live plate, 0 where the live plate stays, a ramp between.
+    """
+    obj = (matte > 1 / 255).astype(np.uint8)
+    if not obj.any():
+        return rest, np.zeros(matte.shape, np.float32)
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    inside = cv2.dilate(obj, disk) > 0
+    clean = inpaint(rest, inside, "telea", radius)
+    reach = cv2.dilate(obj, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * LIVE_REACH + 1,) * 2))
+    # distance (px) from the reached region: 1 inside it, falling to 0 over the feather
+    far = cv2.distanceTransform((reach == 0).astype(np.uint8), cv2.DIST_L2, 3)
+    weight = np.clip(1.0 - far / (CLEAN_FEATHER + 1.0), 0.0, 1.0).astype(np.float32)
+    return clean, weight
+
+
+def over_clean(live: np.ndarray, clean: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """The live frame (H, W, 4) with the object's clean plate laid in where ``weight`` > 0."""
+    ys, xs = np.nonzero(weight.any(axis=1))[0], np.nonzero(weight.any(axis=0))[0]
+    if not len(ys):
+        return live
+    box = np.s_[ys[0] : ys[-1] + 1, xs[0] : xs[-1] + 1]
+    out = live.copy()
+    w = weight[box][:, :, None]
+    out[box] = clean[box] * w + live[box] * (1 - w)  # exactly the clean plate where w is 1
+    return out
