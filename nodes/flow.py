@@ -20,7 +20,12 @@ class Flow(NodeType):
             "float", DEFAULT_SIGMA, "filter σ as a fraction of the larger frame side (0 = off)", min=0, max=0.5
         ),
         "plate_frames": Param("str", None, "plate frames to analyse, e.g. 1-1000 (default: all)"),
-        "mask": Param("path", None, "PNG the size of the plate, white on the object"),
+        "mask": Param(
+            "path",
+            None,
+            "PNG the size of the plate, white on the object; or a label image (0 background, 1..N one value per "
+            "object), each object its own modes",
+        ),
         "levels": Param("int", None, "pyramid scales (phase; default: up to 4)", min=1, max=8),
     }
     renamed = {"frames": "plate_frames"}

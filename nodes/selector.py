@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.math.extract import DEFAULT_COUNT, check_selection, extract_shapes, select_peaks
+from vfxmodal.math.extract import DEFAULT_COUNT, check_selection, select_modes
 from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB, parse_frequency_list
 
 
@@ -47,7 +47,7 @@ class Selector(NodeType):
 
     def compute(self, ctx):
         freqs = ctx.value("freqs")
-        peaks = select_peaks(
+        _, modes = select_modes(
             ctx.input("bank"),
             ctx.value("fmin"),
             ctx.value("fmax"),
@@ -55,7 +55,7 @@ class Selector(NodeType):
             parse_frequency_list(freqs) if freqs else None,
             ctx.value("prominence"),
         )
-        return extract_shapes(ctx.input("bank"), peaks)
+        return modes
 
 
 NODE = Selector

@@ -179,3 +179,41 @@ def test_two_objects_with_nearly_the_same_spectrum_are_told_apart_by_two_masks(t
     apart = pull_coupling(two.modes, scene, tip_upper)
     print(f"two masks: {[round(m.frequency, 3) for m in two.modes]}, the other beam moves {apart:.1%} as much")
     assert apart <= 0.001  # measured 0 (1.986 and 2.045 Hz, each zero off its beam; the issue asks <= 2 %)
+
+
+def test_a_label_image_gives_each_object_its_modes_in_a_shot_file(tmp_path):
+    """Several objects in a shot: the flow node's mask is one label image (0 background, 1 and 2 the
+    bars); the selector gives each bar its own mode on it alone, and the mode file's matte is written
+    back as the same label image."""
+    from vfxmodal.graph.shot import load_shot
+    from vfxmodal.io.mask import label_levels, read_matte, read_objects, write_matte
+    from vfxmodal.math.synthetic import two_bar_scene
+
+    scene = two_bar_scene(frames=240, seed=5)
+    video = write_video(tmp_path / "bars.mp4", scene, "h264-crf23")
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
+    labels = np.zeros(scene.mask.shape, np.uint8)
+    for k, c in enumerate(coverage(scene), 1):
+        labels[cv2.dilate((c > 0).astype(np.uint8), disk) > 0] = k
+    cv2.imwrite(str(tmp_path / "labels.png"), labels)
+    objects = read_objects(tmp_path / "labels.png", Plate(video, fps=scene.fps))
+    assert len(objects) == 2 and all(np.array_equal(m > 0.5, labels == k) for k, m in enumerate(objects, 1))
+    (tmp_path / "bars.yaml").write_text(
+        "vfxmodal: 1\nshot: bars\nframes: 1-10\nfps: 60\nnodes:\n"
+        f"  plate: {{op: read, params: {{path: {video}, fps: 60}}}}\n"
+        "  flow: {op: flow, inputs: {plate: plate}, params: {mask: labels.png}}\n"
+        "  bank: {op: mode_bank, inputs: {flow: flow}}\n"
+        "  select: {op: selector, inputs: {bank: bank}, params: {count: 1}}\n"
+    )
+    graph = load_shot(tmp_path / "bars.yaml", cache_dir=tmp_path / "c")
+    modes = graph.evaluate("select", 1)
+    assert sorted(m.object for m in modes.modes) == [1, 2]
+    for m in modes.modes:
+        own, off = shares(scene, m.shape)
+        assert own[m.object - 1] >= 0.95 and abs(m.frequency - scene.frequencies[m.object - 1]) < 0.05, (own, m)
+    write_matte(tmp_path / "back.png", modes.objects)
+    assert label_levels(read_matte(tmp_path / "back.png")) == 2
+    # a white-on-object mask and a soft matte are one object; an image with a label left out is not labels
+    assert label_levels(np.where(labels > 0, 1.0, 0.0).astype(np.float32)) == 0
+    assert label_levels((labels * 2 / 255).astype(np.float32)) == 0
+    assert label_levels((labels / 255).astype(np.float32)) == 2

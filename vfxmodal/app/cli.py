@@ -59,7 +59,7 @@ def _add_plate_args(p: argparse.ArgumentParser) -> None:
         "--mask",
         action="append",
         help="PNG the size of the plate, white where the object is (default: the whole frame); given several "
-        "times, one per object: each gets its own modes, on it alone",
+        "times, one per object, or a label image (0 background, 1..N): each object gets its own modes, on it alone",
     )
 
 
@@ -181,7 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     w.add_argument("input", help="plate (video or sequence), mode file (EXR) or shot file (YAML)")
     w.add_argument("--fps", type=_positive("--fps"), help="plate only: capture frame rate in Hz")
-    w.add_argument("--mask", help="plate only: PNG the size of the plate, white on the object")
+    w.add_argument(
+        "--mask", help="plate only: PNG the size of the plate, white on the object, or a label image (0, 1..N)"
+    )
     w.add_argument("--frames", help="plate only: frames to analyse, e.g. 1-1000")
     w.add_argument(
         "-o", "--output", help="mode file Save writes (default: modes.exr for a plate, the file itself for a mode file)"
@@ -218,7 +220,7 @@ def _setup_logging(quiet: bool) -> None:
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from vfxmodal.io.mask import read_mask
+    from vfxmodal.io.mask import read_objects
     from vfxmodal.io.modefile import write_modes
     from vfxmodal.io.plate import Plate
     from vfxmodal.math.peaks import parse_frequency_list
@@ -229,7 +231,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
         raise ParameterError(f"-o: a mode file is an EXR; got {args.output!r}")
     freqs = parse_frequency_list(args.freqs) if args.freqs else None
     plate = Plate(args.plate, fps=args.fps, frames=args.frames, roi=args.roi, downscale=args.downscale)
-    masks = [read_mask(m, plate) for m in args.mask or []]
+    masks = [m for path in args.mask or [] for m in read_objects(path, plate)]
     mask = masks if len(masks) > 1 else masks[0] if masks else None
     with _analysis_chunks(args) as chunks:
         analysis = _extract(plate, mask, args, freqs, chunks)

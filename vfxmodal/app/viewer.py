@@ -66,6 +66,7 @@ class Candidate:
             "snrDb": fin(m.snr_db),
             "amplitude": math.sqrt(max(float(m.power), 0.0)),
             "requested": self.requested,
+            "object": int(m.object),
         }
 
 
@@ -262,16 +263,17 @@ class Session:
     def save(self, ids: list[int]) -> dict:
         """Write the selection as the mode file (and into the shot's selector); returns what was written."""
         from vfxmodal.io.modefile import write_modes
-        from vfxmodal.math.extract import extract_shapes, select_peaks
+        from vfxmodal.math.extract import select_modes
 
         if not ids:
             raise RequestError(400, "modes: select at least one mode to save")
         with self.lock:
             if self.bank is not None:
-                # fit the selection jointly, as `vfxmodal modes --freqs` would
+                # fit the selection jointly, as `vfxmodal modes --freqs` would (with several objects,
+                # each object its own mode at each frequency)
                 freqs = [float(self.candidate(i).mode.frequency) for i in ids]
                 try:
-                    modeset = extract_shapes(self.bank, select_peaks(self.bank, freqs=freqs))
+                    _, modeset = select_modes(self.bank, freqs=freqs)
                 except SelectionError as exc:
                     raise RequestError(400, str(exc)) from None
                 modeset.attributes.update(self.attributes)
@@ -301,8 +303,6 @@ class Session:
 
         if self.plate_path is None:
             raise RequestError(400, "a take needs the plate: open the plate or a shot, not a mode file alone")
-        if not self.modes_path.exists():
-            raise RequestError(409, f"{self.modes_path}: save the modes before recording a take")
         try:
             sources = check_take(body.get("sources"), body.get("frames"), self.size)
             fps = _positive(body.get("fps"), "fps")
@@ -314,6 +314,9 @@ class Session:
                 raise ParameterError(f"dampings: expected a list of damping ratios 0-10, got {damp!r}")
         except ParameterError as exc:
             raise RequestError(400, f"take: {exc}") from None
+        # what the request says is checked first: a malformed take is a 400 whatever the session's state
+        if not self.modes_path.exists():
+            raise RequestError(409, f"{self.modes_path}: save the modes before recording a take")
         name = body.get("name") or _next_take(self.roots[0] / "takes")
         if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
             raise RequestError(400, f"name: expected letters, digits, _ and -, got {name!r}")

@@ -102,6 +102,9 @@ class ModeBank:
         Options of the displacement estimator.
     timings : dict
         Seconds per stage.
+    objects : ndarray of uint8, shape (H, W), or None
+        With several objects (masks): each pixel's object, 1..N, 0 off them; ``mask`` is their union,
+        and each object gets its own picks and shapes. None: one object.
     """
 
     plate: Plate
@@ -118,6 +121,7 @@ class ModeBank:
     settings: dict
     flow_options: dict
     timings: dict = field(default_factory=dict)
+    objects: np.ndarray | None = None
 
     @property
     def frames(self) -> int:

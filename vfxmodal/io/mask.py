@@ -73,6 +73,10 @@ def read_mask(path: str | os.PathLike, plate: Plate) -> np.ndarray:
         Object weight in [0, 1] (area-averaged when downscaled).
     """
     path = os.fspath(path)
+    return _to_plate(path, (_read_sized(path, plate) > 0.5).astype(np.float32), plate)
+
+
+def _read_sized(path: str, plate: Plate) -> np.ndarray:
     m = read_matte(path)
     if m is None:
         raise MaskError(f"{path}: cannot read the mask image" + ("" if os.path.exists(path) else " (no such file)"))
@@ -81,7 +85,38 @@ def read_mask(path: str | os.PathLike, plate: Plate) -> np.ndarray:
             f"{path}: the mask is {m.shape[1]}x{m.shape[0]}, but the plate {plate.path} is "
             f"{plate.source_width}x{plate.source_height}; a mask must be the size of the plate"
         )
-    m = (m > 0.5).astype(np.float32)
+    return m
+
+
+def label_levels(m: np.ndarray) -> int:
+    """How many objects a matte read by :func:`read_matte` labels: N when it is a label image (every
+    value below half, 0 the background and 1, 2, ..., N on the 8-bit scale with none left out), else 0.
+
+    A white-on-object mask cannot be below half everywhere (it would be empty), so the two never
+    meet."""
+    if not m.size or m.max() >= 0.5:
+        return 0
+    raw = m * np.float32(255)
+    levels = np.unique(np.rint(raw))
+    if not np.allclose(raw, np.rint(raw), atol=1e-3) or levels[0] != 0 or len(levels) < 2:
+        return 0
+    return int(levels[-1]) if np.array_equal(levels, np.arange(len(levels))) else 0
+
+
+def read_objects(path: str | os.PathLike, plate: Plate) -> list[np.ndarray]:
+    """The object masks in one image: a white-on-object mask gives one (as :func:`read_mask`), a label
+    image (0 the background, pixel value k on the 8-bit scale object k; 16-bit PNGs count 257 a step)
+    one per label, in order."""
+    path = os.fspath(path)
+    m = _read_sized(path, plate)
+    n = label_levels(m)
+    if not n:
+        return [_to_plate(path, (m > 0.5).astype(np.float32), plate)]
+    labels = np.rint(m * 255).astype(np.int32)
+    return [_to_plate(f"{path} (object {k})", (labels == k).astype(np.float32), plate) for k in range(1, n + 1)]
+
+
+def _to_plate(path: str, m: np.ndarray, plate: Plate) -> np.ndarray:
     if plate.roi is not None:
         r = plate.roi
         m = m[r.y : r.y + r.h, r.x : r.x + r.w]
@@ -99,13 +134,16 @@ def matte_path(modes_path: str | os.PathLike) -> str:
 
 
 def write_matte(path: str | os.PathLike, objects: np.ndarray) -> str:
-    """Write the objects of a mode set as an 8-bit PNG, white on every object: what ``--mask`` reads
-    back (edit it in Nuke or any paint tool and give it again). Atomic; returns the path."""
+    """Write the objects of a mode set as an 8-bit PNG, what ``--mask`` reads back (edit it in Nuke or
+    any paint tool and give it again): white on the object, or with several objects a label image
+    (object k has the value k). Atomic; returns the path."""
     from vfxmodal.io.atomic import atomic_write
 
     path = os.fspath(path)
     with atomic_write(path) as tmp:
-        ok, buf = cv2.imencode(".png", (np.asarray(objects) > 0).astype(np.uint8) * 255)
+        objects = np.asarray(objects)
+        image = objects.astype(np.uint8) if objects.max(initial=0) > 1 else (objects > 0).astype(np.uint8) * 255
+        ok, buf = cv2.imencode(".png", image)
         if not ok:
             raise MaskError(f"{path}: cannot encode the matte")
         with open(tmp, "wb") as f:

@@ -619,36 +619,62 @@ def extract_modes(
 ) -> Analysis:
     """The whole analysis of a plate; see :func:`compute_mode_bank` and :func:`select_peaks`.
 
-    ``mask`` may be a list of masks, one per object: the flow is measured once over all of them, and
-    each object gets its own spectra, its own picks (up to ``count`` each) and shapes on it alone,
-    so that two objects with nearly the same spectrum (the paper's "dinos") are two sets of modes
-    and a force on one leaves the others still. Its modes carry the object's label (1, 2, ... in the
-    order given) and the mode set's ``objects`` is the label image.
+    ``mask`` may be a list of masks, one per object: the flow is measured once over all of them and
+    each object gets its own modes (:func:`select_modes`), labelled 1, 2, ... in the order given.
     """
     check_selection(plate.fps, fmin, fmax, count, freqs)
-    masks = list(mask) if isinstance(mask, list | tuple) else None
-    if masks is not None and len(masks) == 1:
-        mask, masks = masks[0], None
-    if masks is None:
-        bank = compute_mode_bank(plate, mask, method, sigma, levels, scales, memory_limit, chunks)
-        try:
-            peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
-        except SelectionError as exc:
-            raise SelectionError(f"{plate.path}: {exc}") from None
-        return Analysis(bank, peaks, extract_shapes(bank, peaks))
-    union = np.max(np.stack([np.asarray(m, np.float32) for m in masks]), axis=0)
+    masks = list(mask) if isinstance(mask, list | tuple) else [mask] if mask is not None else []
+    union = np.max(np.stack([np.asarray(m, np.float32) for m in masks]), axis=0) if masks else None
     bank = compute_mode_bank(plate, union, method, sigma, levels, scales, memory_limit, chunks)
-    parts, all_peaks = [], []
+    bank = with_objects(bank, masks)
+    try:
+        peaks, modeset = select_modes(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
+    except SelectionError as exc:
+        raise SelectionError(f"{plate.path}: {exc}") from None
+    return Analysis(bank, peaks, modeset)
+
+
+def with_objects(bank: ModeBank, masks: list[np.ndarray]) -> ModeBank:
+    """The bank of several objects' masks (their union measured): each pixel's object recorded, a
+    pixel of two masks going to the later one. One mask or none: the bank as it is."""
+    if len(masks) < 2:
+        return bank
+    objects = np.zeros(bank.mask.shape, np.uint8)
     for i, m in enumerate(masks, 1):
-        part = object_bank(bank, m)
+        objects[np.asarray(m) > 0.5] = i
+    return dataclasses.replace(bank, objects=objects)
+
+
+def select_modes(
+    bank: ModeBank,
+    fmin: float | None = None,
+    fmax: float | None = None,
+    count: int = DEFAULT_COUNT,
+    freqs: list[float | tuple[float, float]] | None = None,
+    min_prominence_db: float = DEFAULT_PROMINENCE_DB,
+    min_separation: float | None = None,
+) -> tuple[list[Peak], ModeSet]:
+    """:func:`select_peaks` and :func:`extract_shapes` of a bank, object by object when it has several.
+
+    Each object gets its own spectra, its own picks (up to ``count`` each) and shapes on it alone,
+    so that two objects with nearly the same spectrum (the paper's "dinos") are two sets of modes and
+    a force on one leaves the others still. Its modes carry the object's label and the mode set's
+    ``objects`` is the label image. Returns the peaks of every object in ascending frequency.
+    """
+    if bank.objects is None:
+        peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
+        return peaks, extract_shapes(bank, peaks)
+    parts, all_peaks = [], []
+    for i in range(1, int(bank.objects.max()) + 1):
+        part = object_bank(bank, (bank.objects == i).astype(np.float32))
         try:
             peaks = select_peaks(part, fmin, fmax, count, freqs, min_prominence_db, min_separation)
         except SelectionError as exc:
-            raise SelectionError(f"{plate.path}: object {i} (mask {i}): {exc}") from None
-        log.info("object %d: %s", i, ", ".join(f"{p.frequency:.4g} Hz" for p in peaks))
+            raise SelectionError(f"object {i}: {exc}") from None
+        log.info("object %d: %s", i, ", ".join(f"{p.frequency:.4g} Hz" for p in peaks) or "no modes")
         parts.append((i, extract_shapes(part, peaks)))
         all_peaks += peaks
-    return Analysis(bank, sorted(all_peaks, key=lambda p: p.frequency), merge_objects(parts))
+    return sorted(all_peaks, key=lambda p: p.frequency), merge_objects(parts)
 
 
 def object_bank(bank: ModeBank, mask: np.ndarray) -> ModeBank:
