@@ -424,10 +424,29 @@ def object_matte(region: np.ndarray, rgb: np.ndarray, *, margin: int = 30) -> np
 # --- the shapes -------------------------------------------------------------------------------------
 
 
+#: σ (px) from which a blur runs on a grid σ/4 coarser (area-averaged down, bilinear up): the box adds
+#: 1/192 of σ² to the variance, and a 64 px blur costs what a 4 px one does
+COARSE_BLUR = 8.0
+
+
 def _blur(x: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian blur of every leading plane of a real array (..., h, w)."""
     flat = x.reshape(-1, *x.shape[-2:])
-    out = np.stack([cv2.GaussianBlur(np.ascontiguousarray(p, np.float32), (0, 0), sigma) for p in flat])
+    h, w = flat.shape[-2:]
+    step = int(sigma // 4) if sigma >= COARSE_BLUR else 1
+    if step > 1 and min(h, w) >= 4 * step:
+        size = (-(-w // step), -(-h // step))
+
+        def one(p):
+            small = cv2.resize(p, size, interpolation=cv2.INTER_AREA)
+            small = cv2.GaussianBlur(small, (0, 0), sigma * size[0] / w, sigmaY=sigma * size[1] / h)
+            return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+    else:
+
+        def one(p):
+            return cv2.GaussianBlur(p, (0, 0), sigma)
+
+    out = np.stack([one(np.ascontiguousarray(p, np.float32)) for p in flat])
     return out.reshape(x.shape)
 
 
@@ -550,13 +569,14 @@ def aperture_shapes(
         cx, cy = gx[ys, xs], gy[ys, xs]
         tensor = np.stack([cx * cx, cx * cy, cy * cy]) * weight
         grad = np.stack([cx, cy]) * weight
+        tensors = {sigma: _blur(tensor, sigma) for sigma in SHAPE_SCALES}  # the same for every mode
         for k in range(len(c)):
             rhs = -grad * c[k][ys, xs][None]
             nk = nulls[k][:, ys, xs] if len(nulls[k]) else np.zeros((0, *part.shape), np.complex64)
             null_rhs = -grad[None] * nk[:, None]
             phi = None
             for sigma in SHAPE_SCALES[::-1]:
-                finer, info, gain = aperture_solve(_blur(tensor, sigma), _cblur(rhs, sigma), _cblur(null_rhs, sigma))
+                finer, info, gain = aperture_solve(tensors[sigma], _cblur(rhs, sigma), _cblur(null_rhs, sigma))
                 if phi is None:
                     phi = finer
                     continue
