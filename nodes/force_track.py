@@ -8,6 +8,7 @@ import scipy.ndimage as ndi
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import ForceSource
+from vfxmodal.math.curves import Curve
 
 
 class ForceTrack(NodeType):
@@ -93,6 +94,16 @@ class ForceTrack(NodeType):
                     "at", f"frame {f} is outside the shot's frames {frames[0]}-{frames[-1]} (it would never act)"
                 )
                 break
+
+    def facts(self, chk):
+        """The points it acts at, where they are known before a render (every key of a curve)."""
+        p = chk.params
+        points = []
+        if p["point"] is not None:
+            point = p["point"]
+            points += [k.value for k in point.keys] if isinstance(point, Curve) else [point]
+        points += list(p["points"] or [])
+        return {"points": [(float(x), float(y)) for x, y in points]}
 
     def compute(self, ctx):
         kind = ctx.value("kind")

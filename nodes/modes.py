@@ -19,7 +19,10 @@ class Modes(NodeType):
         except VfxmodalError as exc:
             chk.problem("path", str(exc))
             return {}
-        return {"count": header["count"], "fps": float(header["fps"]), "frequencies": header["frequencies"]}
+        facts = {"count": header["count"], "fps": float(header["fps"]), "frequencies": header["frequencies"]}
+        if header["whole_plate"]:
+            facts["size"] = header["shape"][::-1]
+        return facts
 
     def compute(self, ctx):
         return read_modes(ctx.value("path"))

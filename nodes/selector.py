@@ -16,7 +16,11 @@ class Selector(NodeType):
         "fmin": Param("float", None, "lowest frequency searched", units="Hz", min=0),
         "fmax": Param("float", None, "highest frequency searched (default Nyquist)", units="Hz", min=0, above=True),
         "count": Param("int", DEFAULT_COUNT, "modes picked automatically", min=1, max=64),
-        "freqs": Param("str", None, "explicit frequencies and ranges, e.g. '64,128' or '72-92'"),
+        "freqs": Param(
+            "frequencies",
+            None,
+            "explicit frequencies and ranges, e.g. 600, [64, 128] or '72-92' (given, they replace the fmin/fmax band)",
+        ),
         "prominence": Param(
             "float", DEFAULT_PROMINENCE_DB, "minimum prominence of an automatic peak", units="dB", min=0
         ),
@@ -33,8 +37,11 @@ class Selector(NodeType):
             chk.problem("freqs", str(exc).removeprefix("freqs: "))
             return
         fps = chk.facts("bank").get("fps")
+        fmin, fmax = _band(p)
+        if freqs and (p["fmin"] is not None or p["fmax"] is not None):
+            chk.warn("freqs", "the frequencies given replace the fmin/fmax band")
         try:
-            check_selection(fps or float("inf"), p["fmin"], p["fmax"], p["count"], freqs)
+            check_selection(fps or float("inf"), fmin, fmax, p["count"], freqs)
         except VfxmodalError as exc:
             name, _, rest = str(exc).partition(": ")
             if name in self.params:
@@ -43,19 +50,27 @@ class Selector(NodeType):
                 chk.problem("freqs" if freqs else "fmin", str(exc))
 
     def facts(self, chk):
-        return {"fps": chk.facts("bank").get("fps")}
+        bank = chk.facts("bank")
+        return {"fps": bank.get("fps"), "size": bank.get("size")}
 
     def compute(self, ctx):
         freqs = ctx.value("freqs")
+        fmin, fmax = _band({name: ctx.value(name) for name in ("freqs", "fmin", "fmax")})
         _, modes = select_modes(
             ctx.input("bank"),
-            ctx.value("fmin"),
-            ctx.value("fmax"),
+            fmin,
+            fmax,
             ctx.value("count"),
             parse_frequency_list(freqs) if freqs else None,
             ctx.value("prominence"),
         )
         return modes
+
+
+def _band(params) -> tuple[float | None, float | None]:
+    """The fmin/fmax band searched: none when explicit frequencies are given (they replace it, so a
+    --set of freqs on a shot with a band needs no second --set)."""
+    return (None, None) if params["freqs"] else (params["fmin"], params["fmax"])
 
 
 NODE = Selector

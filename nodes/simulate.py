@@ -51,6 +51,13 @@ class Simulate(NodeType):
                 f"the {top:g} Hz mode plays at {shown:g} Hz, above half the shot's {chk.shot.fps:g} fps: it strobes "
                 f"(aliases) in the render; time_scale <= {chk.shot.fps / 2 / top:.3g} shows it",
             )
+        size = facts.get("size")
+        if size:  # the frame the modes cover (a mode bank's plate): a force outside it cannot act
+            w, h = size
+            for up, force in chk.all_facts("forces"):
+                bad = [(x, y) for x, y in force.get("points", []) if not (0 <= x <= w - 1 and 0 <= y <= h - 1)]
+                if bad:
+                    chk.problem("forces", f"{up}: point ({bad[0][0]:g}, {bad[0][1]:g}) is outside the {w}x{h} frame")
         for name in ("mass", "damping"):
             value = chk.params[name]
             if count is not None and isinstance(value, list) and len(value) not in (1, count):

@@ -78,16 +78,17 @@ def staged(tmp_path) -> Path:
 
 @pytest.fixture(scope="session")
 def long_video(tmp_path_factory) -> Path:
-    """A 1000-frame 32x24 MPEG-4 video named like the 64 Hz fork clip (for validating fork_pluck)."""
+    """A 1000-frame grey MPEG-4 video named like the 64 Hz fork clip and of its size, 640x420 (for
+    validating fork_pluck: its force points are checked against the frame)."""
     import cv2
     import numpy as np
 
     folder = tmp_path_factory.mktemp("footage")
     path = folder / "tuningfork_64hz_1000fps.mp4"
-    out = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 30, (32, 24))
-    rng = np.random.default_rng(1)
+    out = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 30, (640, 420))
+    grey = np.full((420, 640, 3), 128, np.uint8)
     for _ in range(1000):
-        out.write((rng.random((24, 32, 3)) * 255).astype(np.uint8))
+        out.write(grey)
     out.release()
     return folder
 

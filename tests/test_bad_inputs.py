@@ -105,6 +105,12 @@ SHOTS = [
     ("mass-zero", edit("forces: [poke]}", "forces: [poke]}\n    params: {mass: 0}"), "sim.mass: expected > 0, got 0"),
     ("no-at", edit(", at: 1002}", "}"), "poke.at: an impulse needs the frame it happens at"),
     ("at-outside", edit("at: 1002}", "at: 2002}"), "poke.at: frame 2002 is outside the shot's frames 1001-1010"),
+    # validate knows the modes' frame, as the render does (issue 22: it used to pass, and render refused)
+    (
+        "point-outside",
+        edit("point: [10, 10]", "point: [900, 80]"),
+        "sim.forces: poke: point (900, 80) is outside the 480x270 frame",
+    ),
     (
         "zero-dir",
         edit("strength: 5,", "strength: 5, direction: [0, 0],"),
@@ -183,10 +189,13 @@ SHOTS = [
         "pick.freqs: 70 Hz is above the Nyquist limit 30 Hz",
     ),
     (
-        "both",
-        GOOD + ANALYSIS.replace("{PICK}", "{freqs: '3', fmin: 1}"),
-        "give either freqs or an fmin/fmax band, not both",
+        # a number where frequencies are expected works, and replaces the band (issue 22's three tries)
+        "freqs-number",
+        GOOD + ANALYSIS.replace("{PICK}", "{freqs: 70, fmin: 1}"),
+        "pick.freqs: 70 Hz is above the Nyquist limit 30 Hz at 60 fps (a higher mode appears aliased below it; "
+        "check the capture rate: --fps, or the read node's fps)",
     ),
+    ("freqs-type", GOOD + ANALYSIS.replace("{PICK}", "{freqs: {a: 1}}"), "pick.freqs: expected frequencies like 64"),
     ("count", GOOD + ANALYSIS.replace("{PICK}", "{count: 0}"), "pick.count: expected >= 1, got 0"),
     (
         "short",

@@ -62,6 +62,8 @@ def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path
         (["modes", "{video}", "--fps", "60", "--mask", "{tmp}/small.png"], "must be the size of the plate"),
         (["modes", "{video}", "--fps", "60", "--freqs", "45"], "above the Nyquist limit"),
         (["modes", "{video}", "--fps", "60", "--frames", "1-5"], "at least 16"),
+        (["modes", "{video}", "--fps", "0"], "vfxmodal: error: --fps: expected a positive value, got '0'"),
+        (["modes", "{video}", "--fps", "60", "--count"], "vfxmodal: error: --count: expected one argument"),
     ],
 )
 def test_user_mistakes_exit_2_with_one_clear_line_and_no_output(bar, tmp_path, args, message):
@@ -72,6 +74,10 @@ def test_user_mistakes_exit_2_with_one_clear_line_and_no_output(bar, tmp_path, a
     res = run(*argv)
     assert res.returncode == 2
     assert message in res.stderr and "Traceback" not in res.stderr
+    # one line, as docs/cli.md promises: no usage block, the flag named once
+    errors = [line for line in res.stderr.splitlines() if "error" in line]
+    assert len(errors) == 1 and errors[0].startswith("vfxmodal: error: ") and "usage:" not in res.stderr, res.stderr
+    assert errors[0].count("--fps") <= 1 and errors[0].count("--count") <= 1
     assert not out.exists() and not list(tmp_path.glob(".tmp-*"))
 
 

@@ -21,6 +21,13 @@ def test_a_rendered_shot_becomes_a_movie_with_its_force_arrows(staged, capsys):
     args = [str(shot), "--cache", str(staged / "c")]
     assert cli.main(["-q", "preview", *args, "-o", str(staged / "r.mp4")]) == 2  # not rendered yet
     assert "frames 1001-1010 are not rendered yet; run vfxmodal render first" in capsys.readouterr().err
+    # part of the shot rendered (the README renders 1001-1024 of a longer shot): the preview is of it
+    assert cli.main(["-q", "render", *args, "--frames", "1001-1004"]) == 0
+    assert cli.main(["preview", *args, "-o", str(staged / "part.mp4"), "--plot", str(staged / "part.png")]) == 0
+    assert "previewing the rendered frames 1001-1004 (1005-1010 not rendered" in capsys.readouterr().err
+    assert iio.imread(staged / "part.mp4", plugin="pyav").shape[0] == 4 and (staged / "part.png").exists()
+    assert cli.main(["-q", "preview", *args, "-o", str(staged / "r.mp4"), "--frames", "1003-1008"]) == 2
+    assert "frames 1005-1008 are not rendered yet" in capsys.readouterr().err
     assert cli.main(["-q", "render", *args]) == 0
     assert cli.main(["-q", "preview", *args, "-o", str(staged / "r.mp4"), "--plot", str(staged / "m.png")]) == 0
     movie = iio.imread(staged / "r.mp4", plugin="pyav")

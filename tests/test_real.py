@@ -118,7 +118,13 @@ def test_guitar_strings_each_mode_on_its_string(real_dir):
     assert string_energy(a.shape, a_rows) > 1.5 * string_energy(a.shape, e_rows)
 
 
-def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir, tmp_path):
+@pytest.fixture(scope="module")
+def fork_cache(tmp_path_factory):
+    """One analysis cache for the fork_pluck scene's tests (the README's walk renders the same shot)."""
+    return tmp_path_factory.mktemp("fork_cache")
+
+
+def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir, tmp_path, fork_cache):
     """scenes/fork_pluck.yaml end to end on the real clip: the left tine is pulled left, the right moves right."""
     import OpenEXR
 
@@ -126,7 +132,7 @@ def test_fork_pluck_scene_renders_the_real_fork_with_tines_in_antiphase(real_dir
     from vfxmodal.graph.shot import load_shot
 
     scene = Path(__file__).resolve().parents[1] / "scenes" / "fork_pluck.yaml"
-    graph = load_shot(scene, variables={"FOOTAGE": str(real_dir), "OUT": str(tmp_path)}, cache_dir=tmp_path / "c")
+    graph = load_shot(scene, variables={"FOOTAGE": str(real_dir), "OUT": str(tmp_path)}, cache_dir=fork_cache)
     result = render(graph, frames=list(range(1001, 1012)))
     assert not result.failed and len(result.written) == 11
     ch = OpenEXR.File(str(tmp_path / "fork_pluck.1011.exr"), separate_channels=True).channels()
@@ -164,7 +170,7 @@ def test_the_whole_64hz_fork_frame_at_500fps_has_one_mode_on_the_tines(real_dir)
     x, y, w, h = (int(v) for v in TINES_ROI.split(","))
     assert e[y : y + h, x : x + w].sum() / e.sum() > 0.99  # on the tines (measured 0.998; 0.67 smoothed over σ)
     # a 4 px pull on the top of the left tine moves nothing beyond the tines: the share of the frame more
-    # than 20 px from them that moves by over 0.05 px (measured 0.XX %; 57 % on the 32 Hz fork before)
+    # than 20 px from them that moves by over 0.05 px (measured 1.50 %; 57 % on the 32 Hz fork before)
     rest = next(plate.iter_luma())
     tines = np.zeros(rest.shape, bool)
     tines[:, 250:400] = rest[:, 250:400] < np.median(rest) - 0.08  # the tines are darker than the backdrop
@@ -174,6 +180,41 @@ def test_the_whole_64hz_fork_frame_at_500fps_has_one_mode_on_the_tines(real_dir)
     mag = np.sqrt(e)
     moved = mag * 4 / mag[60:100, 295:320].max() > 0.05
     print(f"moving beyond the tines: {100 * moved[~near].sum() / moved.size:.2f} % of the frame")
-    assert moved[~near].sum() <= 0.03 * moved.size
+    assert moved[~near].sum() <= 0.025 * moved.size
     left, right = tine_motion(modes[0].shape[y : y + h, x : x + w])
     assert left * right < 0  # in antiphase
+
+
+def test_the_readmes_blocks_run_as_written_in_order(real_dir, tmp_path, fork_cache):
+    """Every shell block of the README after the install, in one shell, as a new user pastes them
+    (the install blocks are the venv this suite runs in; the viewer serves until stopped and the
+    scale-out block needs a cluster). The shot block ends in a preview of the frames it rendered."""
+    import os
+    import re
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    blocks = re.findall(r"```sh\n(.*?)```", (root / "README.md").read_text(), re.S)
+    install = [b for b in blocks if "python3 -m venv" in b]
+    assert install and ". .venv/bin/activate" in install[0]  # the blocks after it run bare `vfxmodal`
+    later = [b for b in blocks if b not in install]
+    assert all(".venv/bin/" not in b for b in later)
+    assert all("pip install -e " in line for b in later for line in b.splitlines() if "pip install" in line)
+    runnable = [b for b in later if "vfxmodal view" not in b and "--scheduler" not in b]
+    assert len(runnable) >= 2 and any("vfxmodal preview" in b for b in runnable)
+    # the checkout beside the real clips, as ../shared/data/real is beside the project's
+    (tmp_path / "shared" / "data").mkdir(parents=True)
+    (tmp_path / "shared" / "data" / "real").symlink_to(real_dir)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "scenes").symlink_to(root / "scenes")
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}", VFXMODAL_CACHE=str(fork_cache))
+    script = "set -euo pipefail\n" + "\n".join(runnable)
+    res = subprocess.run(["bash", "-c", script], cwd=work, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (work / "fork_modes.exr").exists() and (work / "fork_modes.matte.png").exists()
+    assert len(list((work / "renders").glob("fork_pluck.*.exr"))) == 24
+    assert (work / "renders" / "fork_pluck.mp4").stat().st_size > 10_000 and (
+        work / "renders" / "fork_motion.png"
+    ).exists()

@@ -92,3 +92,14 @@ def test_a_renamed_parameter_still_reads_with_a_warning(staged, caplog):
     (staged / "both.yaml").write_text(old.replace("rest_frame: 1003", "rest_frame: 1003, rest_plate_frame: 1004"))
     with pytest.raises(ShotError, match="warp.rest_frame: renamed rest_plate_frame; give rest_plate_frame only"):
         load_shot(staged / "both.yaml")
+
+
+def test_frequencies_set_as_numbers_replace_the_shots_band(tmp_path, long_video):
+    """`--set select.freqs=64` on a shot with an fmin band: valid at the first try (it was "expected a
+    string", then "not both"), the band replaced, and a list of numbers and ranges as YAML gives."""
+    scene = SCENES / "fork_pluck.yaml"
+    variables = {"FOOTAGE": str(long_video), "OUT": str(tmp_path)}
+    for value, want in (("64", "64"), ("[64, 128.5]", "64,128.5"), ("[64, '120-130']", "64,120-130")):
+        graph = load_shot(scene, variables=variables, sets=[f"select.freqs={value}"])
+        assert graph.nodes["select"].params["freqs"] == want
+        assert any("replace the fmin/fmax band" in w[2] for w in graph.warnings)

@@ -28,9 +28,9 @@ def _positive(name: str, kind=float):
         try:
             v = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
         if not v > 0:
-            raise argparse.ArgumentTypeError(f"{name}: expected a positive value, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected a positive value, got {text!r}")
         return v
 
     return parse
@@ -41,9 +41,9 @@ def _nonneg(name: str):
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
         if v < 0:
-            raise argparse.ArgumentTypeError(f"{name}: expected a value >= 0, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected a value >= 0, got {text!r}")
         return v
 
     return parse
@@ -63,11 +63,21 @@ def _add_plate_args(p: argparse.ArgumentParser) -> None:
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's one-line errors: ``vfxmodal: error: --fps: expected a positive value, got
+    '0' (vfxmodal modes --help)``, exit status 2, instead of the usage block and argparse's prefix."""
+
+    def error(self, message: str):
+        message = message.removeprefix("argument ")
+        print(f"vfxmodal: error: {message} ({self.prog} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from vfxmodal.math.extract import DEFAULT_COUNT, DEFAULT_SIGMA
     from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="vfxmodal",
         description="Image-space modal bases from video: extract an object's vibration modes from footage.",
     )
@@ -167,6 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("input", help="shot file (YAML, rendered) or an EXR sequence (render.####.exr)")
     v.add_argument("-o", "--output", required=True, help="movie to write (.mp4 or .mov)")
     v.add_argument("--plot", metavar="PNG", help="shot only: also plot the displacement at the force points")
+    v.add_argument(
+        "--frames", help="shot only: frames to preview, e.g. 1001-1024 (default: the rendered ones, from the first)"
+    )
     v.add_argument("--fps", type=_positive("--fps"), help="sequence only: playback rate (default: the EXR header's)")
     v.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE", help="as for render")
     v.add_argument("--cache", help="as for render")
@@ -461,10 +474,18 @@ def cmd_preview(args: argparse.Namespace) -> int:
         if args.fps:
             raise ParameterError("--fps is for a sequence; a shot plays at its own fps")
         args.shot = args.input
-        out = shot_preview(_load(args), args.output, args.plot)
+        frames = None
+        if args.frames:
+            from vfxmodal.graph.shot import parse_frames
+
+            try:
+                frames = parse_frames(args.frames)
+            except ParameterError as exc:
+                raise ParameterError(f"--frames: {exc}") from None
+        out = shot_preview(_load(args), args.output, args.plot, frames)
     else:
-        if args.plot or args.set:
-            raise ParameterError("--plot and --set need a shot file")
+        if args.plot or args.set or args.frames:
+            raise ParameterError("--plot, --set and --frames need a shot file")
         out = sequence_preview(args.input, args.output, args.fps)
     log.info("wrote %s%s", out, f" and {args.plot}" if args.plot else "")
     return 0

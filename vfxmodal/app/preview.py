@@ -8,6 +8,7 @@ The plot shows the simulated displacement at each force point over the shot's fr
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Callable
 
@@ -17,6 +18,8 @@ import numpy as np
 from vfxmodal.errors import ParameterError
 from vfxmodal.io.atomic import atomic_write
 from vfxmodal.math.colour import linear_to_srgb
+
+log = logging.getLogger("vfxmodal")
 
 #: an impulse's arrow stays this many frames, so it can be seen
 IMPULSE_FRAMES = 6
@@ -79,21 +82,42 @@ def acting(src, frame: int) -> bool:
     return started and (src.release is None or frame < src.release)
 
 
-def shot_preview(graph, path: str, plot: str | None = None) -> str:
+def shot_preview(graph, path: str, plot: str | None = None, frames: list[int] | None = None) -> str:
     """The review movie of a rendered shot (its first enabled writer), with force arrows; and the
-    motion plot. Raises ParameterError naming the frames not rendered yet."""
+    motion plot.
+
+    ``frames`` (default: the shot's frames that are rendered, the first run of them, with a warning
+    naming those left out) must all be rendered; a ParameterError names the ones that are not."""
+    import fileseq
+
     writers = graph.outputs()
     if not writers:
         raise ParameterError(f"{graph.shot.path}: the shot has no enabled write node")
     node = graph.nodes[writers[0]]
-    frames = [(f, node.type.output_path(node.params, f)) for f in graph.shot.frames]
-    missing = [f for f, p in frames if not os.path.exists(p)]
-    if missing:
-        import fileseq
-
+    asked = frames is not None
+    paths = [(f, node.type.output_path(node.params, f)) for f in (frames if asked else graph.shot.frames)]
+    missing = [f for f, p in paths if not os.path.exists(p)]
+    if missing and (asked or len(missing) == len(paths)):
         raise ParameterError(
             f"{writers[0]}: frames {fileseq.FrameSet(missing)} are not rendered yet; run vfxmodal render first"
         )
+    if missing:
+        # what is rendered: the first unbroken run of frames (a movie has no gaps)
+        have = [f for f, p in paths if os.path.exists(p)]
+        run = [have[0]]
+        for f in have[1:]:
+            if f != run[-1] + 1:
+                break
+            run.append(f)
+        left = sorted(set(graph.shot.frames) - set(run))
+        log.warning(
+            "%s: previewing the rendered frames %s (%s not rendered; --frames to choose)",
+            writers[0],
+            fileseq.FrameSet(run),
+            fileseq.FrameSet(left),
+        )
+        paths = [(f, p) for f, p in paths if f in set(run)]
+    frames = [f for f, _ in paths]
     sources = [
         s
         for name, n in graph.nodes.items()
@@ -109,9 +133,9 @@ def shot_preview(graph, path: str, plot: str | None = None) -> str:
                 out.append((np.asarray(src.point(frame), float), d / np.hypot(*d)))
         return out
 
-    write_movie(frames, path, graph.shot.fps, arrows)
+    write_movie(paths, path, graph.shot.fps, arrows)
     if plot:
-        motion_plot(graph, plot)
+        motion_plot(graph, plot, frames)
     return path
 
 
@@ -119,8 +143,9 @@ def _as_list(v):
     return v if isinstance(v, list) else [v]
 
 
-def motion_plot(graph, path: str) -> str:
-    """Displacement (x and y, px) at each force point over the shot's frames, per simulate node."""
+def motion_plot(graph, path: str, frames: list[int] | None = None) -> str:
+    """Displacement (x and y, px) at each force point over the shot's frames (or ``frames``), per
+    simulate node."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -131,7 +156,7 @@ def motion_plot(graph, path: str) -> str:
     sims = [n for n, node in graph.nodes.items() if node.enabled and node.type.op == "simulate"]
     if not sims:
         raise ParameterError(f"{graph.shot.path}: no simulate node, so no motion to plot")
-    frames = graph.shot.frames
+    frames = list(frames) if frames is not None else graph.shot.frames
     fig, axes = plt.subplots(len(sims), 1, figsize=(9, 3.2 * len(sims)), squeeze=False)
     for ax, name in zip(axes[:, 0], sims, strict=True):
         node = graph.nodes[name]

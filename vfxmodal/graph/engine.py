@@ -272,6 +272,10 @@ class Check:
         ups = self.node.inputs.get(name) or []
         return self.graph.facts(ups[0]) if ups else {}
 
+    def all_facts(self, name: str) -> list[tuple[str, dict]]:
+        """(node name, facts) of every node on input ``name`` (a list input: several forces)."""
+        return [(up, self.graph.facts(up)) for up in self.node.inputs.get(name) or []]
+
 
 class Graph:
     """A validated graph of node instances, evaluated per frame with caching.

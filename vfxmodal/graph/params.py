@@ -20,7 +20,7 @@ from vfxmodal.errors import ParameterError
 from vfxmodal.math.curves import Curve
 
 REQUIRED = object()
-PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "points", "floats", "frames")
+PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "points", "floats", "frames", "frequencies")
 
 
 @dataclass(frozen=True)
@@ -29,7 +29,8 @@ class Param:
 
     ``type`` is one of float, int, bool, str, path (resolved against the shot file), choice (one of
     ``choices``), vec2 ([x, y]), points (a list of [x, y]), floats (a number, or a list of numbers:
-    one per mode) and frames (a frame number or list of frame numbers). ``keyframe`` params also
+    one per mode), frames (a frame number or list of frame numbers) and frequencies (Hz and ranges:
+    ``64``, ``[64, 128]``, ``'72-92'``, kept as the string ``--freqs`` takes). ``keyframe`` params also
     accept a curve.
 
     ``space`` marks a position ("point") or a direction ("direction") in plate pixels: a shot in
@@ -114,6 +115,13 @@ class Param:
             if isinstance(value, list) and value and all(_is_num(v) for v in value):
                 return [float(v) for v in value]
             raise ParameterError(f"expected a number or a list of numbers, got {value!r}")
+        if t == "frequencies":
+            # '64,128' or '72-92' as in --freqs, or YAML's own numbers: 600, [64, 128], [64, '72-92']
+            vals = value if isinstance(value, list) else [value]
+            ok = vals and all((_is_num(v) or (isinstance(v, str) and v.strip())) for v in vals)
+            if not ok:
+                raise ParameterError(f"expected frequencies like 64, [64, 128] or '72-92', got {value!r}")
+            return ",".join(f"{v:g}" if _is_num(v) else v.strip() for v in vals)
         if t == "frames":
             vals = value if isinstance(value, list) else [value]
             if not vals or not all(isinstance(v, int) and _is_num(v) for v in vals):

@@ -152,7 +152,8 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
 
 def read_mode_header(path: str | os.PathLike) -> dict:
     """What a mode file holds without reading its pixels: ``count``, ``fps`` (Fraction), ``shape``
-    (height, width), ``frequencies`` (Hz) and ``format``; raises ModeFileError as :func:`read_modes`."""
+    (height, width), ``frequencies`` (Hz), ``format`` and ``whole_plate`` (no ROI or downscale: its
+    pixels are the plate's); raises ModeFileError as :func:`read_modes`."""
     import OpenEXR
 
     path = os.fspath(path)
@@ -179,6 +180,9 @@ def read_mode_header(path: str | os.PathLike) -> dict:
         "shape": (int(hi[1] - lo[1] + 1), int(hi[0] - lo[0] + 1)),
         "frequencies": freqs,
         "format": int(parts[0].header.get("vfxmodal/format", 1)),
+        # the modes cover the whole plate at its resolution (no ROI, no downscale)
+        "whole_plate": "vfxmodal/roi" not in parts[0].header
+        and float(parts[0].header.get("vfxmodal/downscale", 1.0)) == 1.0,
     }
 
 

@@ -313,7 +313,7 @@ def check_selection(
         if top > nyq:
             raise SelectionError(
                 f"freqs: {top:g} Hz is above the Nyquist limit {nyq:g} Hz at {fps:g} fps "
-                "(a higher mode appears aliased below it; check --fps)"
+                "(a higher mode appears aliased below it; check the capture rate: --fps, or the read node's fps)"
             )
 
 
@@ -362,8 +362,8 @@ def select_peaks(
         if not chosen:
             raise SelectionError(
                 f"no mode found between {fmin or 0:g} and {fmax if fmax is not None else nyq:g} Hz: no spectral "
-                f"peak rises {MIN_SNR_DB:g} dB above the noise floor with pixels moving in phase; check --fps "
-                "(the capture rate), widen the band, or give --freqs"
+                f"peak rises {MIN_SNR_DB:g} dB above the noise floor with pixels moving in phase; check the "
+                "capture rate (--fps, or the read node's fps), widen the band, or give frequencies (--freqs)"
             )
     for peak, test in chosen:
         peak.mpc, peak.support = test.mpc, test.support
