@@ -63,7 +63,12 @@ def test_save_writes_the_mode_file_and_the_shots_selector_keeping_comments(demo_
     shot.write_text(SHOT)
     s = open_session(str(shot), cache_dir=view_cache)
     c = s.shape_at(11.0)
-    res = s.save([*s.selected, c.id])
+    # the shot exists and the user did not name it with -o (a shipped example, say): the page asks first
+    with pytest.raises(RequestError, match="this overwrites .*save.yaml; confirm") as asked:
+        s.save([*s.selected, c.id])
+    assert asked.value.status == 409 and asked.value.extra["confirm"] == [str(shot)]
+    assert shot.read_text() == SHOT and not s.modes_path.exists()
+    res = s.save([*s.selected, c.id], confirmed=True)
     text = shot.read_text()
     assert "# my shot" in text and "# the bar" in text and "count" not in text
     assert "freqs: 2.50" in text and ",11.00" in text
@@ -235,3 +240,26 @@ def test_the_core_runs_without_the_view_extra(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     assert "pip install 'vfxmodal[view]'" in r.stderr
+
+
+def test_a_long_session_keeps_a_bounded_set_of_clicked_shapes(demo_plate, view_cache, monkeypatch, tmp_path):
+    """400 clicks kept every shape for good (4.4 MB each at 640x420: 273 MB -> 2 GB). Now the recent
+    clicks within CLICK_MEMORY stay; an old one is a clear 404, and saving it still works (a save fits
+    the shapes again from the frequencies)."""
+    import vfxmodal.app.viewer as viewer
+
+    folder, pattern, _ = demo_plate
+    session = open_session(pattern, fps=60, mask=str(folder / "plate" / "mask.png"), cache_dir=view_cache)
+    one = session.shape_at(2.5).mode.shape.nbytes
+    monkeypatch.setattr(viewer, "CLICK_MEMORY", 10 * one)  # ten shapes' worth
+    pinned = len(session.candidates) - 1  # the automatic picks and the first click
+    ids = [session.shape_at(float(f)).id for f in np.linspace(1.0, 29.0, 60)]
+    clicked_bytes = sum(c.mode.shape.nbytes for c in session.candidates.values() if c.id in session.clicked)
+    assert len(session.clicked) == 10 and clicked_bytes <= 10 * one
+    assert len(session.candidates) == pinned + 10
+    assert all(session.candidate(i) for i in ids[-10:])
+    with pytest.raises(RequestError, match="no such mode any more"):
+        session.candidate(ids[0])
+    session.modes_path = tmp_path / "bounded.exr"
+    saved = session.save([ids[0], ids[-1]])
+    assert len(saved["modes"]) == 2 and (tmp_path / "bounded.exr").exists()

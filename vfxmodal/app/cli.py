@@ -249,7 +249,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
     with _analysis_chunks(args) as chunks:
         analysis = _extract(plate, mask, args, freqs, chunks)
     write_modes(args.output, analysis.modeset)
-    log.info("wrote %s (%d modes, %dx%d)", args.output, len(analysis.modeset.modes), *analysis.modeset.shape[::-1])
+    n = len(analysis.modeset.modes)
+    log.info("wrote %s (%d mode%s, %dx%d)", args.output, n, "" if n == 1 else "s", *analysis.modeset.shape[::-1])
     if analysis.modeset.objects is not None:
         from vfxmodal.io.mask import matte_path, write_matte
 
@@ -318,7 +319,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"mode file    {res.modes_path}")
     print(f"report       {', '.join(res.report)}")
     print(
-        f"render       {os.path.join(args.dir, 'render', args.scene + '.####.exr')} "
+        f"render       {os.path.abspath(os.path.join(args.dir, 'render', args.scene + '.####.exr'))} "
         f"({len(res.render.written)} frames of scenes/{args.scene}.yaml); stills {res.preview}"
     )
     print(f"movie        {res.movie} (frame numbers and force arrows burnt in); motion {res.motion_plot}")
@@ -373,7 +374,11 @@ def cmd_render(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    log.info("rendered %d file(s), skipped %d frame(s)", len(result.written), len(result.skipped))
+    import fileseq
+
+    files = ", ".join(str(s) for s in fileseq.findSequencesInList(result.written)) or "nothing"
+    skipped = f", skipped {len(result.skipped)} frame(s) already written" if result.skipped else ""
+    log.info("rendered %d file(s): %s%s", len(result.written), files, skipped)
     return 0
 
 

@@ -113,7 +113,7 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
     bottom.set_xlabel(
         f"frequency (Hz)   —   {bank.fps:g} fps capture, {bank.frames} frames, resolution {bank.resolution:.3g} Hz"
     )
-    top.set_ylabel("power in mask (dB re 1 px²)")
+    top.set_ylabel(f"power {'in the mask' if bank.masked else 'over the frame'} (dB re 1 px²)")
     bottom.set_ylabel("over the noise floor (dB)")
     bottom.set_xlim(0, bank.fps / 2)
     for ax in (top, bottom):

@@ -19,6 +19,7 @@ import math
 import os
 import tempfile
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,9 +39,11 @@ MAX_BODY = 32 * 2**20
 class RequestError(VfxmodalError):
     """A bad request: answered with its HTTP status and message."""
 
-    def __init__(self, status: int, message: str) -> None:
+    def __init__(self, status: int, message: str, **extra) -> None:
         super().__init__(message)
         self.status = status
+        #: more of the answer's JSON (e.g. ``confirm``: the files a save would overwrite)
+        self.extra = extra
 
 
 # --- the session: what the page looks at --------------------------------------------------------
@@ -68,6 +71,31 @@ class Candidate:
             "requested": self.requested,
             "object": int(m.object),
         }
+
+
+#: bytes of clicked shapes a session keeps (the most recently used; older clicks are dropped) ...
+CLICK_MEMORY = 64 * 2**20
+#: ... but never fewer than this many of them
+CLICKS_KEPT = 8
+
+
+def _release_freed_memory() -> None:
+    """Give memory freed by a click back to the system (glibc keeps it in per-thread arenas: under
+    eight clients clicking at once that was 230 MB that no click used any more). No-op elsewhere."""
+    global _TRIM
+    if _TRIM is None:
+        import ctypes
+        import ctypes.util
+
+        try:
+            _TRIM = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
+        except (OSError, AttributeError):
+            _TRIM = False
+    if _TRIM:
+        _TRIM(0)
+
+
+_TRIM = None
 
 
 @dataclass
@@ -107,8 +135,17 @@ class Session:
     #: the objects of the modes last saved (or opened): what a render of a take uses as its matte
     objects: np.ndarray | None = None
     attributes: dict = field(default_factory=dict)
+    #: the modes the page can ask for by id: every one opened, picked or saved, and the clicked ones
+    #: most recently used within :data:`CLICK_MEMORY` bytes
     candidates: dict[int, Candidate] = field(default_factory=dict)
     selected: list[int] = field(default_factory=list)
+    clicked: OrderedDict = field(default_factory=OrderedDict)
+    #: every id's frequency, kept when its shape is dropped (a save fits the shapes again from these)
+    frequencies: dict[int, float] = field(default_factory=dict)
+    next_id: int = 0
+    #: files the user named (``-o``): a save writes over them without asking; over any other
+    #: existing file (the shot opened, a shipped example's mode file) only once the page confirms
+    named: set = field(default_factory=set)
     auto: list[float] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -117,15 +154,27 @@ class Session:
         return self.rest.shape[1], self.rest.shape[0]
 
     # ---- modes
-    def add(self, mode: Mode, requested: str) -> Candidate:
-        cid = len(self.candidates)
+    def add(self, mode: Mode, requested: str, *, clicked: bool = False) -> Candidate:
+        cid = self.next_id
+        self.next_id += 1
         cand = Candidate(cid, mode, requested)
         self.candidates[cid] = cand
+        self.frequencies[cid] = float(mode.frequency)
+        if clicked:
+            # a long session clicks hundreds of times (4.4 MB a 640x420 shape): keep the recent ones
+            self.clicked[cid] = mode.shape.nbytes
+            while len(self.clicked) > CLICKS_KEPT and sum(self.clicked.values()) > CLICK_MEMORY:
+                old, _ = self.clicked.popitem(last=False)
+                del self.candidates[old]
         return cand
 
     def candidate(self, cid: int) -> Candidate:
         if cid not in self.candidates:
-            raise RequestError(404, f"mode {cid}: no such mode (known: 0-{len(self.candidates) - 1})")
+            if 0 <= cid < self.next_id:
+                raise RequestError(404, f"mode {cid}: no such mode any more (an old click; click the spectrum again)")
+            raise RequestError(404, f"mode {cid}: no such mode")
+        if cid in self.clicked:
+            self.clicked.move_to_end(cid)
         return self.candidates[cid]
 
     def nyquist(self) -> float:
@@ -158,7 +207,9 @@ class Session:
             except SelectionError as exc:
                 raise RequestError(400, str(exc)) from None
             label = f"{lo:g}-{hi:g} Hz" if band else f"{frequency:g} Hz"
-            return self.add(modeset.modes[0], label)
+            cand = self.add(modeset.modes[0], label, clicked=True)
+        _release_freed_memory()
+        return cand
 
     def field(self, cid: int) -> bytes:
         """A mode's shape as float16 (H, W, 4): Re φx, Re φy, Im φx, Im φy, carried past the object."""
@@ -260,18 +311,31 @@ class Session:
             403, f"{what}: {text} is outside the folders this viewer serves ({', '.join(map(str, self.roots))})"
         )
 
-    def save(self, ids: list[int]) -> dict:
-        """Write the selection as the mode file (and into the shot's selector); returns what was written."""
+    def save(self, ids: list[int], *, confirmed: bool = False) -> dict:
+        """Write the selection as the mode file (and into the shot's selector); returns what was written.
+
+        Existing files the user did not name with ``-o`` are overwritten only when ``confirmed``
+        (otherwise a 409 whose ``confirm`` lists them, for the page to ask)."""
+        from vfxmodal.io.mask import matte_path
         from vfxmodal.io.modefile import write_modes
         from vfxmodal.math.extract import select_modes
 
         if not ids:
             raise RequestError(400, "modes: select at least one mode to save")
+        targets = [self.modes_path, Path(matte_path(self.modes_path))]
+        if self.shot_path and self.selector:
+            targets.append(self.shot_path)
+        over = [str(p) for p in targets if p.exists() and p.resolve() not in self.named]
+        if over and not confirmed:
+            raise RequestError(409, f"save: this overwrites {', '.join(over)}; confirm to go on", confirm=over)
         with self.lock:
             if self.bank is not None:
                 # fit the selection jointly, as `vfxmodal modes --freqs` would (with several objects,
                 # each object its own mode at each frequency)
-                freqs = [float(self.candidate(i).mode.frequency) for i in ids]
+                for i in ids:
+                    if i not in self.frequencies:
+                        self.candidate(i)  # the 404
+                freqs = [self.frequencies[i] for i in ids]
                 try:
                     _, modeset = select_modes(self.bank, freqs=freqs)
                 except SelectionError as exc:
@@ -373,6 +437,23 @@ def open_session(
     cache_dir: str | None = None,
 ) -> Session:
     """Open a plate, a mode file or a shot for viewing (the analysis through the disk cache)."""
+    from vfxmodal.io.mask import matte_path
+
+    session = _open(source, fps=fps, mask=mask, frames=frames, output=output, cache_dir=cache_dir)
+    if output:
+        session.named = {Path(output).resolve(), Path(matte_path(output)).resolve()}
+    return session
+
+
+def _open(
+    source: str,
+    *,
+    fps: float | None = None,
+    mask: str | None = None,
+    frames: str | None = None,
+    output: str | None = None,
+    cache_dir: str | None = None,
+) -> Session:
     from vfxmodal.io.modefile import read_modes
 
     path = Path(source)
@@ -547,7 +628,7 @@ def make_app(session: Session):
         try:
             return await handler(request)
         except RequestError as exc:
-            return error(exc.status, str(exc))
+            return web.json_response({"error": str(exc), **exc.extra}, status=exc.status)
         except VfxmodalError as exc:
             return error(400, str(exc))
         except web.HTTPException as exc:
@@ -639,8 +720,10 @@ def make_app(session: Session):
         if not isinstance(ids, list) or not all(isinstance(i, int) and not isinstance(i, bool) for i in ids):
             raise RequestError(400, f"modes: expected a list of mode ids, got {ids!r}")
         for i in ids:
-            session.candidate(i)
-        return web.json_response(await run(session.save, ids))
+            if i not in session.frequencies:  # a dropped click is known by its frequency, enough to save
+                session.candidate(i)
+        confirmed = body.get("confirm") is True
+        return web.json_response(await run(lambda: session.save(ids, confirmed=confirmed)))
 
     async def take_post(request):
         return web.json_response(await run(session.save_take, await body_json(request)))

@@ -19,6 +19,7 @@ import fileseq
 
 from vfxmodal.errors import ParameterError, VfxmodalError
 from vfxmodal.graph.engine import Graph
+from vfxmodal.progress import Progress
 
 log = logging.getLogger("vfxmodal")
 
@@ -98,6 +99,9 @@ def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_exi
     result = RenderResult()
     pending: deque = deque()
     total = len(frames)
+    # one progress line every few seconds (a line per frame was 180 lines for the demo); each frame's
+    # files at debug level
+    progress = Progress("render", total)
 
     def finish(item) -> None:
         frame, index, futures, start = item
@@ -109,11 +113,13 @@ def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_exi
             result.failed[frame] = f"{shot.label}: frame {frame}: writing failed: {type(exc).__name__}: {exc}"
             result.errors[frame] = exc
             log.error("frame %d (%d/%d): FAILED: writing: %s", frame, index, total, exc)
+            progress.step()
             return
         result.written += paths
-        log.info(
+        log.debug(
             "frame %d (%d/%d): wrote %s (%.2f s)", frame, index, total, ", ".join(paths), time.perf_counter() - start
         )
+        progress.step()
 
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         for index, frame in enumerate(frames, 1):
@@ -126,7 +132,8 @@ def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_exi
                     todo.append(name)
             if not todo:
                 result.skipped.append(frame)
-                log.info("frame %d (%d/%d): exists, skipped", frame, index, total)
+                log.debug("frame %d (%d/%d): exists, skipped", frame, index, total)
+                progress.step()
                 continue
             try:
                 jobs = [graph.evaluate(name, frame) for name in todo]
@@ -135,6 +142,7 @@ def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_exi
                 result.failed[frame] = message
                 result.errors[frame] = exc
                 log.error("frame %d (%d/%d): FAILED: %s", frame, index, total, message)
+                progress.step()
                 continue
             pending.append((frame, index, [pool.submit(job.run) for job in jobs], start))
             while len(pending) > 2 * max(1, workers):

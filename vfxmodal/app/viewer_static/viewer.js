@@ -19,7 +19,7 @@ async function getJSON(url, options) {
   const r = await fetch(url, options);
   let body;
   try { body = await r.json(); } catch (e) { body = { error: r.statusText }; }
-  if (!r.ok) throw new Error(body.error || `${r.status} ${r.statusText}`);
+  if (!r.ok) throw Object.assign(new Error(body.error || `${r.status} ${r.statusText}`), { body });
   return body;
 }
 
@@ -266,7 +266,15 @@ function addMode(id) {
 function removeMode(id) { setSelection(V.selected.filter((i) => i !== id)); }
 
 async function saveModes() {
-  const res = await postJSON("/api/save", { modes: V.selected });
+  let res;
+  try {
+    res = await postJSON("/api/save", { modes: V.selected });
+  } catch (e) {
+    // a file the user did not name with -o (the shot opened, a shipped example): ask first
+    if (!(e.body && e.body.confirm)) throw e;
+    if (!window.confirm(`Saving overwrites ${e.body.confirm.join(", ")}. Go on?`)) { status("not saved"); return null; }
+    res = await postJSON("/api/save", { modes: V.selected, confirm: true });
+  }
   for (const rec of res.modes) await mode(rec.id, rec);
   V.selected = res.modes.map((r) => r.id);
   V.dirty = false;
@@ -648,7 +656,7 @@ const control = {
     const b = $("record");
     if (!this.recording) {
       const go = () => { this.rebuild(); this.recording = true; b.textContent = "■ Stop"; b.classList.add("on"); $("take-info").textContent = "recording from rest"; };
-      if (V.dirty) saveModes().then(go, (e) => status(e.message, true)); else go();
+      if (V.dirty) saveModes().then((saved) => saved && go(), (e) => status(e.message, true)); else go();
       return;
     }
     this.recording = false;
