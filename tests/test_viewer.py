@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import threading
+import time
 import urllib.error
 import urllib.request
 
@@ -275,3 +276,44 @@ def test_serves_on_loopback_only(viewer):
             s.settimeout(1)
             assert s.connect_ex((addr, port)) != 0, f"the viewer answers on {addr}"
     assert url.startswith("http://127.0.0.1:")
+
+
+def test_the_page_is_served_before_the_analysis_with_its_progress(demo_plate, view_cache):
+    """The URL came only after the analysis (29 s on the demo, minutes on a long clip, a silent
+    terminal). Now the page is served at once; /api/session answers 503 with the analysis's latest
+    progress line until the session is ready, then the session."""
+    _need("aiohttp")
+    import logging
+
+    from vfxmodal.app.viewer import open_session
+
+    folder, pattern, _ = demo_plate
+    go = threading.Event()
+
+    def opening():
+        logging.getLogger("vfxmodal").info("phase flow: 120/240 frames")
+        assert go.wait(60)
+        return open_session(pattern, fps=60, mask=str(folder / "plate" / "mask.png"), cache_dir=view_cache)
+
+    vlog = logging.getLogger("vfxmodal")
+    level = vlog.level
+    vlog.setLevel(logging.INFO)  # as the CLI sets it (without -q)
+    try:
+        url = _serve(opening)
+        with urllib.request.urlopen(url) as r:
+            assert r.status == 200 and b"<html" in r.read().lower()  # the page itself, at once
+        for _ in range(50):
+            status, body = _get(url + "api/session")
+            if body.get("error") != "analysing: starting the analysis":
+                break
+            time.sleep(0.1)
+        assert status == 503 and body["progress"] and body["error"] == "analysing: phase flow: 120/240 frames"
+    finally:
+        vlog.setLevel(level)
+    go.set()
+    for _ in range(600):
+        status, body = _get(url + "api/session")
+        if status != 503:
+            break
+        time.sleep(0.1)
+    assert status == 200 and body["fps"] == 60

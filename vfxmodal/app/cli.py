@@ -501,16 +501,20 @@ def cmd_view(args: argparse.Namespace) -> int:
         import aiohttp  # noqa: F401
     except ImportError:
         raise ParameterError("vfxmodal view needs the view extra: pip install 'vfxmodal[view]'") from None
-    from vfxmodal.app.viewer import open_session, serve
+    from vfxmodal.app.viewer import check_source, open_session, serve
 
     if not 0 <= args.port <= 65535:
         raise ParameterError(f"--port: expected 0-65535, got {args.port}")
     if args.output and not args.output.lower().endswith(".exr"):
         raise ParameterError(f"-o: a mode file is an EXR; got {args.output!r}")
-    session = open_session(
-        args.input, fps=args.fps, mask=args.mask, frames=args.frames, output=args.output, cache_dir=_cache_dir(args)
-    )
-    serve(session, args.host, args.port, open_browser=not args.no_browser)
+    where = dict(fps=args.fps, mask=args.mask, frames=args.frames, cache_dir=_cache_dir(args))
+    slow = check_source(args.input, **where)  # the mistakes now, before anything is served
+
+    def opened():
+        return open_session(args.input, output=args.output, **where)
+
+    # a plate's or a shot's analysis runs while the page is served, with its progress on the page
+    serve(opened if slow else opened(), args.host, args.port, open_browser=not args.no_browser)
     return 0
 
 

@@ -445,6 +445,42 @@ def open_session(
     return session
 
 
+def check_source(
+    source: str,
+    *,
+    fps: float | None = None,
+    mask: str | None = None,
+    frames: str | None = None,
+    cache_dir: str | None = None,
+) -> bool:
+    """What can be said of a source before its analysis, in a moment: raises the user's mistakes
+    (a shot's problems, a plate that cannot be read, a mask of the wrong size). Returns whether
+    opening it needs an analysis (a plate or a shot; a mode file opens at once)."""
+    low = source.lower()
+    if low.endswith((".yaml", ".yml")):
+        if fps or mask or frames:
+            raise ParameterError("--fps, --mask and --frames are for a plate; a shot says them in its nodes")
+        from vfxmodal.graph.shot import load_shot
+
+        load_shot(Path(source), cache_dir=cache_dir)
+        return True
+    if low.endswith(".exr") and "#" not in source and "%" not in source and "@" not in source:
+        from vfxmodal.io.modefile import read_mode_header
+
+        try:
+            read_mode_header(source)
+            return False
+        except VfxmodalError:
+            pass
+    from vfxmodal.io.mask import read_mask
+    from vfxmodal.io.plate import Plate
+
+    plate = Plate(source, fps=fps, frames=frames)
+    if mask:
+        read_mask(mask, plate)
+    return True
+
+
 def _open(
     source: str,
     *,
@@ -747,9 +783,55 @@ def make_app(session: Session):
     return app
 
 
-def serve(session: Session, host: str = "127.0.0.1", port: int = 0, open_browser: bool = True, ready=None) -> None:
-    """Serve until interrupted; prints the URL. ``ready(url)`` is called once listening (tests)."""
+class PendingSession:
+    """A session still being opened (the analysis of a long clip takes minutes): the page is served
+    at once, and every request for the session is a 503 carrying the analysis's latest progress line
+    until it is ready (then it is the session itself), or the error that stopped it."""
+
+    def __init__(self, opener) -> None:
+        self.value: Session | None = None
+        self.failure: str | None = None
+        self.progress = "starting the analysis"
+        self.done = threading.Event()
+        threading.Thread(target=self._open, args=(opener,), daemon=True).start()
+
+    def _open(self, opener) -> None:
+        pending = self
+
+        class Lines(logging.Handler):
+            def emit(self, record):
+                pending.progress = record.getMessage()
+
+        handler = Lines(logging.INFO)
+        log.addHandler(handler)
+        try:
+            self.value = opener()
+        except VfxmodalError as exc:
+            self.failure = str(exc)
+            log.error("%s", exc)
+        except Exception as exc:  # a bug: said in the page and the terminal
+            self.failure = f"internal error: {type(exc).__name__}: {exc}"
+            log.exception("viewer: opening failed")
+        finally:
+            log.removeHandler(handler)
+            self.done.set()
+
+    def __getattr__(self, name):
+        if self.value is not None:
+            return getattr(self.value, name)
+        if self.failure is not None:
+            raise RequestError(400, self.failure)
+        raise RequestError(503, f"analysing: {self.progress}", progress=True)
+
+
+def serve(session, host: str = "127.0.0.1", port: int = 0, open_browser: bool = True, ready=None) -> None:
+    """Serve until interrupted; prints the URL at once. ``session`` is a Session or a function that
+    opens one (served through :class:`PendingSession` while it runs). ``ready(url)`` is called once
+    listening (tests)."""
     from aiohttp import web
+
+    if not isinstance(session, Session):
+        session = PendingSession(session)
 
     async def main():
         runner = web.AppRunner(make_app(session), access_log=None)

@@ -731,7 +731,14 @@ function loop() {
 // start
 
 async function start() {
-  V.info = await getJSON("/api/session");
+  // a long clip's analysis runs after the page is served: show its progress until the session is ready
+  for (;;) {
+    try { V.info = await getJSON("/api/session"); break; } catch (e) {
+      if (!(e.body && e.body.progress)) throw e;
+      status(e.message);
+      await new Promise((r) => setTimeout(r, 500));
+    }
+  }
   V.spectrum = await getJSON("/api/spectrum");
   V.W = V.info.width; V.H = V.info.height;
   $("source").textContent = `${V.info.source} · ${V.info.kind} · ${V.info.fps} fps${V.info.frames ? ` · ${V.info.frames} frames` : ""}`;
