@@ -82,8 +82,15 @@ def test_user_mistakes_exit_2_with_one_clear_line_and_no_output(bar, tmp_path, a
 
 
 def test_demo_runs_and_recovers_its_modes(tmp_path, capsys):
-    assert main(["-q", "demo", str(tmp_path / "demo")]) == 0
-    text = capsys.readouterr().out
+    assert main(["demo", str(tmp_path / "demo")]) == 0
+    captured = capsys.readouterr()
+    text = captured.out
+    # progress, not a line per frame (it printed 180 "wrote" lines), and every path absolute
+    lines = captured.err.splitlines()
+    assert len(lines) < 40 and not any("demo.1001.exr" in line for line in lines), lines
+    assert any(line.startswith("vfxmodal: render: 180/180 frames") for line in lines)
+    render = next(line for line in text.splitlines() if line.startswith("render"))
+    assert render.split()[1] == str(tmp_path / "demo" / "render" / "demo.####.exr")
     assert (tmp_path / "demo" / "modes.exr").exists() and (tmp_path / "demo" / "report" / "modes.png").exists()
     frames = sorted((tmp_path / "demo" / "render").glob("demo.*.exr"))
     assert len(frames) == 180  # scenes/demo.yaml rendered

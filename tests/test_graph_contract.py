@@ -26,6 +26,7 @@ CANDIDATES = {
     "points": [[[1.0, 2.0]], [[5.0, 6.0], [7.0, 8.0]]],
     "floats": [0.5, [0.25, 0.75]],
     "frames": [[1002], [1003, 1005]],
+    "frequencies": [5, [3, 7.5], "2-4"],
     "path": ["plate/plate.####.png", "hand_matte.png", "track.csv"],
 }
 

@@ -83,7 +83,9 @@ def channels(path):
 def ring(project):
     res = vfx("render", project / "ring.yaml", "--cache", project / "cache")
     assert res.returncode == 0, res.stderr
-    assert res.stderr.count("wrote") == 180  # one progress line per frame
+    # progress lines, not one per frame, and the files written named as a sequence
+    assert "render: 180/180 frames" in res.stderr and len(res.stderr.splitlines()) < 20
+    assert "rendered 180 file(s): " in res.stderr and "ring.1001-1180#.exr" in res.stderr
     return project / "out"
 
 
@@ -164,7 +166,7 @@ def test_interrupted_render_resumes_with_skip_existing_and_no_truncated_frame(pr
     before = {p: os.stat(out / p).st_mtime_ns for p in done}
     res = subprocess.run(cmd + ["--skip-existing"], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
-    assert res.stderr.count("exists, skipped") == len(done)
+    assert f"skipped {len(done)} frame(s) already written" in res.stderr
     final = sorted(p for p in os.listdir(out) if p.endswith(".exr") and not p.startswith("."))
     assert len(final) == 180
     assert all(os.stat(out / p).st_mtime_ns == before[p] for p in done)  # not rewritten
