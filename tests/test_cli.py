@@ -37,8 +37,10 @@ def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path
     modes = read_modes(out)
     assert [m.frequency for m in modes.modes] == [m["frequency"] for m in summary["modes"]]
     assert modes.fps == 60 and modes.shape == (216, 384)
-    for name in ("spectrum.png", "modes.png", "spectrum.csv"):
+    for name in ("spectrum.png", "modes.png", "spectrum.csv", "candidates.csv"):
         assert (tmp_path / "report" / name).stat().st_size > 0
+    verdicts = [line.split(",", 2)[2] for line in (tmp_path / "report" / "candidates.csv").read_text().splitlines()[1:]]
+    assert verdicts.count("mode") == 3 and all(v == "mode" or v.startswith("not a mode: ") for v in verdicts)
     assert cv2.imread(str(tmp_path / "report" / "modes.png")).shape[1] == 3 * 360
     # the object's matte beside the mode file: the bar (not the mask's every pixel), given back with --mask
     matte = read_mask(tmp_path / "modes.matte.png", Plate(video, fps=60))
@@ -146,3 +148,24 @@ def test_roi_and_downscale_are_recorded_in_the_mode_file(bar, tmp_path):
     modes = read_modes(out)
     assert modes.shape == (48, 160) and modes.roi == "40,60,320,96" and modes.downscale == 2.0
     assert modes.modes[0].frequency == pytest.approx(2.5, abs=0.1)
+
+
+def test_a_plate_with_no_mode_still_gets_its_report(tmp_path, capsys):
+    """ "no mode found" left the user nothing to look at: with --report the spectrum and the candidates
+    (none here: a still plate with sensor noise) are written, the error is the same one line, exit 2,
+    and no mode file is written."""
+    rng = np.random.default_rng(7)
+    for f in range(1, 61):
+        cv2.imwrite(str(tmp_path / f"still.{f:04d}.png"), (128 + rng.normal(0, 2, (48, 64))).astype(np.uint8))
+    out, report = tmp_path / "m.exr", tmp_path / "report"
+    code = main(["modes", str(tmp_path / "still.####.png"), "--fps", "60", "-o", str(out), "--report", str(report)])
+    err = capsys.readouterr().err
+    assert code == 2 and [line for line in err.splitlines() if "error:" in line][0].endswith(
+        "no mode found between 0 and 30 Hz: no spectral peak rises 8 dB above the noise floor with pixels moving "
+        "in phase; check the capture rate (--fps, or the read node's fps), widen the band, or give frequencies "
+        "(--freqs)"
+    )
+    assert "no mode; wrote the report" in err and not out.exists()
+    assert (report / "spectrum.png").stat().st_size > 10_000 and not (report / "modes.png").exists()
+    assert (report / "candidates.csv").read_text().splitlines()[0] == "frequency_hz,db_over_floor,verdict"
+    assert len((report / "spectrum.csv").read_text().splitlines()) == 1 + 31  # header + bins 0..30 Hz

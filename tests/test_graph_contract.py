@@ -193,3 +193,19 @@ def test_in_a_shot_an_edit_moves_the_hashes_downstream_of_it_only(staged):
     assert moved == {"out"}
     moved = {n for n, h in hashes("warp.gain=2").items() if h != base[n]}
     assert moved == {"warp", "out"}
+
+
+def test_a_plate_through_a_symlink_hashes_as_the_plate_itself(tmp_path):
+    """The same files reached by another path (a symlinked footage folder, as in the README's walk)
+    are the same analysis: read paths are hashed by their real path; the writer's own path is not."""
+    from staging import GOOD, stage_files
+
+    from vfxmodal.graph.shot import load_shot
+
+    real = stage_files(tmp_path / "real")
+    (tmp_path / "link").symlink_to(real)
+    (real / "t.yaml").write_text(GOOD)
+    a, b = load_shot(real / "t.yaml"), load_shot(tmp_path / "link" / "t.yaml")
+    assert a.hash("sim", 1001) == b.hash("sim", 1001)
+    (real / "u.yaml").write_text(GOOD.replace("path: plate.####.png", "path: plate/plate.####.png"))
+    assert load_shot(real / "u.yaml").hash("plate", 1001) != a.hash("plate", 1001)  # another file, same pixels

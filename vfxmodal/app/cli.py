@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from vfxmodal import __version__
-from vfxmodal.errors import ParameterError, VfxmodalError
+from vfxmodal.errors import ParameterError, SelectionError, VfxmodalError
 
 log = logging.getLogger("vfxmodal")
 
@@ -247,7 +247,16 @@ def cmd_modes(args: argparse.Namespace) -> int:
     masks = [m for path in args.mask or [] for m in read_objects(path, plate)]
     mask = masks if len(masks) > 1 else masks[0] if masks else None
     with _analysis_chunks(args) as chunks:
-        analysis = _extract(plate, mask, args, freqs, chunks)
+        try:
+            analysis = _extract(plate, mask, args, freqs, chunks)
+        except SelectionError as exc:
+            if args.report and getattr(exc, "analysis", None) is not None:
+                # nothing picked: the report still shows what the plate holds (spectrum, candidates)
+                from vfxmodal.app.report import write_report
+
+                paths = write_report(exc.analysis, args.report)
+                log.warning("no mode; wrote the report of what the plate holds: %s", ", ".join(paths))
+            raise
     write_modes(args.output, analysis.modeset)
     n = len(analysis.modeset.modes)
     log.info("wrote %s (%d mode%s, %dx%d)", args.output, n, "" if n == 1 else "s", *analysis.modeset.shape[::-1])

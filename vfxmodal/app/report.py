@@ -97,7 +97,7 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
         fontsize=7,
         color="#718096",
     )
-    for k, mode in enumerate(analysis.modeset.modes):
+    for k, mode in enumerate(analysis.modeset.modes if analysis.modeset else []):
         i = int(round(mode.frequency / bank.resolution))
         for ax, curve in ((top, power_db), (bottom, snr_db)):
             y = float(curve[min(max(i - 1, 0), len(curve) - 1)])
@@ -125,7 +125,9 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
 
 
 def write_report(analysis: Analysis, folder: str) -> list[str]:
-    """Write ``spectrum.png``, ``spectrum.csv`` and ``modes.png`` into ``folder``; returns the paths."""
+    """Write ``spectrum.png``, ``spectrum.csv``, ``candidates.csv`` (every candidate peak dropped and
+    why) and ``modes.png`` into ``folder``; returns the paths. With no mode found (``modeset`` None)
+    there is no ``modes.png``: the spectrum and the candidates say what the plate holds."""
     os.makedirs(folder, exist_ok=True)
     spec_png = os.path.join(folder, "spectrum.png")
     spectrum_plot(analysis, spec_png)
@@ -138,7 +140,19 @@ def write_report(analysis: Analysis, folder: str) -> list[str]:
         comments="",
         fmt="%.9g",
     )
+    cands = os.path.join(folder, "candidates.csv")
+    with open(cands, "w", newline="") as f:
+        import csv as csvlib
+
+        out = csvlib.writer(f)
+        out.writerow(["frequency_hz", "db_over_floor", "verdict"])
+        for m in analysis.modeset.modes if analysis.modeset else []:
+            out.writerow([f"{m.frequency:.6g}", f"{m.snr_db:.1f}", "mode"])
+        for freq, db, why in analysis.dropped:
+            out.writerow([f"{freq:.6g}", f"{db:.1f}", f"not a mode: {why}"])
+    if not analysis.modeset or not analysis.modeset.modes:
+        return [spec_png, csv, cands]
     sheet = os.path.join(folder, "modes.png")
     rest = analysis.bank.plate.read_rgb()
     cv2.imwrite(sheet, cv2.cvtColor(contact_sheet(analysis, rest), cv2.COLOR_RGB2BGR))
-    return [spec_png, csv, sheet]
+    return [spec_png, csv, cands, sheet]

@@ -44,6 +44,11 @@ log = logging.getLogger("vfxmodal")
 FRAME_MEMORY_BYTES = 256 * 2**20
 
 
+def _reads_path(decl) -> bool:
+    """Whether a parameter names a file the node reads (its contents are part of the hash)."""
+    return decl.type == "path" and not decl.writes
+
+
 class GraphError(VfxmodalError):
     """A node could not be found, imported or evaluated; the message names the node and frame."""
 
@@ -332,11 +337,14 @@ class Graph:
                 "op": node.type.op,
                 "version": node.type.version,
                 "code": code_fingerprint(type(node.type).__module__),
-                "params": {k: _jsonable(v) for k, v in sorted(node.params.items())},
-                "files": {
-                    k: file_fingerprint(v)
+                # a file read is named by its real path: the same plate through a symlink or another
+                # folder's relative path is the same analysis
+                "params": {
+                    k: os.path.realpath(v) if isinstance(v, str) and _reads_path(node.type.params[k]) else _jsonable(v)
                     for k, v in sorted(node.params.items())
-                    if node.type.params[k].type == "path" and not node.type.params[k].writes
+                },
+                "files": {
+                    k: file_fingerprint(v) for k, v in sorted(node.params.items()) if _reads_path(node.type.params[k])
                 },
                 "inputs": {k: [self.hash(u, frame) for u in ups] for k, ups in sorted(node.inputs.items())},
                 "frame": self._frame_key(name, frame),

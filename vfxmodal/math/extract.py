@@ -14,7 +14,7 @@ import logging
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -325,12 +325,15 @@ def select_peaks(
     freqs: list[float | tuple[float, float]] | None = None,
     min_prominence_db: float = DEFAULT_PROMINENCE_DB,
     min_separation: float | None = None,
+    *,
+    dropped: list | None = None,
 ) -> list[Peak]:
     """Pick the modes and fit their frequency and damping (see :mod:`.peaks`, :mod:`.modal_fit`).
 
     Automatic picking in [fmin, fmax] keeps the ``count`` strongest candidates whose shapes are those
     of modes and that are not a stronger mode seen again; explicit frequencies and ranges are taken as
-    asked. Returns peaks in ascending frequency.
+    asked. Returns peaks in ascending frequency; each candidate dropped is logged and, when
+    ``dropped`` is a list, appended to it as (frequency Hz, dB over the floor, why).
     """
     check_selection(bank.fps, fmin, fmax, count, freqs)
     nyq = bank.fps / 2
@@ -357,6 +360,8 @@ def select_peaks(
                     )
             if why:
                 log.info("not a mode: %.4g Hz (%.1f dB over the floor): %s", peak.frequency, peak.snr_db, why)
+                if dropped is not None:
+                    dropped.append((float(peak.frequency), float(peak.snr_db), why))
                 continue
             chosen.append((peak, test))
         if not chosen:
@@ -575,7 +580,10 @@ class Analysis:
 
     bank: ModeBank
     peaks: list[Peak]
-    modeset: ModeSet
+    #: None when no mode was found (the analysis a report of the plate still shows)
+    modeset: ModeSet | None
+    #: the candidates dropped: (frequency Hz, dB over the floor, why)
+    dropped: list = field(default_factory=list)
 
     def summary(self) -> dict:
         """The ``--json`` record: fps, frames, resolution [w, h] and the modes."""
@@ -627,11 +635,17 @@ def extract_modes(
     union = np.max(np.stack([np.asarray(m, np.float32) for m in masks]), axis=0) if masks else None
     bank = compute_mode_bank(plate, union, method, sigma, levels, scales, memory_limit, chunks)
     bank = with_objects(bank, masks)
+    dropped: list = []
     try:
-        peaks, modeset = select_modes(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
+        peaks, modeset = select_modes(
+            bank, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=dropped
+        )
     except SelectionError as exc:
-        raise SelectionError(f"{plate.path}: {exc}") from None
-    return Analysis(bank, peaks, modeset)
+        err = SelectionError(f"{plate.path}: {exc}")
+        # what was measured, for a report of a plate with no mode (its spectrum, the candidates dropped)
+        err.analysis = Analysis(bank, [], None, dropped)
+        raise err from None
+    return Analysis(bank, peaks, modeset, dropped)
 
 
 def with_objects(bank: ModeBank, masks: list[np.ndarray]) -> ModeBank:
@@ -653,6 +667,8 @@ def select_modes(
     freqs: list[float | tuple[float, float]] | None = None,
     min_prominence_db: float = DEFAULT_PROMINENCE_DB,
     min_separation: float | None = None,
+    *,
+    dropped: list | None = None,
 ) -> tuple[list[Peak], ModeSet]:
     """:func:`select_peaks` and :func:`extract_shapes` of a bank, object by object when it has several.
 
@@ -662,15 +678,19 @@ def select_modes(
     ``objects`` is the label image. Returns the peaks of every object in ascending frequency.
     """
     if bank.objects is None:
-        peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation)
+        peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=dropped)
         return peaks, extract_shapes(bank, peaks)
     parts, all_peaks = [], []
     for i in range(1, int(bank.objects.max()) + 1):
         part = object_bank(bank, (bank.objects == i).astype(np.float32))
         try:
-            peaks = select_peaks(part, fmin, fmax, count, freqs, min_prominence_db, min_separation)
+            mine: list = []
+            peaks = select_peaks(part, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=mine)
         except SelectionError as exc:
             raise SelectionError(f"object {i}: {exc}") from None
+        finally:
+            if dropped is not None:
+                dropped += [(f, db, f"object {i}: {why}") for f, db, why in mine]
         log.info("object %d: %s", i, ", ".join(f"{p.frequency:.4g} Hz" for p in peaks) or "no modes")
         parts.append((i, extract_shapes(part, peaks)))
         all_peaks += peaks
