@@ -93,6 +93,15 @@ def long_video(tmp_path_factory) -> Path:
     return folder
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _own_default_cache(tmp_path_factory):
+    """The default disk cache ($VFXMODAL_CACHE) in a folder of the test session's, never the user's
+    ~/.cache (the demo leaves its analysis there for the viewer)."""
+    import os
+
+    os.environ["VFXMODAL_CACHE"] = str(tmp_path_factory.mktemp("default_cache"))
+
+
 @pytest.fixture(autouse=True)
 def _vfxmodal_log_reaches_caplog():
     """The CLI, run in-process by some tests, gives the vfxmodal logger its own stderr handler and

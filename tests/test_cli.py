@@ -106,6 +106,13 @@ def test_demo_runs_and_recovers_its_modes(tmp_path, capsys):
         if line.strip().endswith(tuple("0123456789")) and "MAC" in line
     ]
     assert len(errors) == 3 and max(abs(e) for e in errors) < 0.5
+    # the README's next step, `vfxmodal view` on the demo plate, finds the analysis in the default cache
+    from vfxmodal.app.viewer import plate_analysis
+
+    demo = tmp_path / "demo" / "plate"
+    graph = plate_analysis(str(demo / "plate.####.png"), 60.0, str(demo / "mask.png"))
+    graph.evaluate("bank", 1)
+    assert graph.stats["disk_hits"] and not graph.stats["computed"], graph.stats
 
 
 def test_mode_file_round_trip_and_bad_files(tmp_path):

@@ -17,14 +17,14 @@ import cv2
 import numpy as np
 
 from vfxmodal.app.report import write_report
+from vfxmodal.app.viewer import plate_analysis
 from vfxmodal.errors import ParameterError
+from vfxmodal.graph.cache import default_cache_dir
 from vfxmodal.graph.render_loop import RenderResult, render
 from vfxmodal.graph.shot import load_shot
-from vfxmodal.io.mask import read_mask
 from vfxmodal.io.modefile import write_modes
-from vfxmodal.io.plate import Plate
 from vfxmodal.math.colour import linear_to_srgb
-from vfxmodal.math.extract import Analysis, extract_modes
+from vfxmodal.math.extract import Analysis, select_modes
 from vfxmodal.math.synthetic import SyntheticScene, demo_scene, forcetree_scene, robot_sprite, write_sequence
 
 log = logging.getLogger("vfxmodal")
@@ -71,9 +71,13 @@ def run_demo(folder: str, name: str = "demo") -> DemoResult:
         matte = np.zeros((scene.height, scene.width), np.uint8)
         matte[:, int(scene.hand[0] - 3 * scene.hand[4]) :] = 255
         cv2.imwrite(os.path.join(folder, "hand_matte.png"), matte)
-    plate = Plate(pattern, fps=scene.fps)
-    mask = read_mask(os.path.join(folder, "plate", "mask.png"), plate)
-    analysis = extract_modes(plate, mask, count=len(scene.frequencies))
+    # the analysis `vfxmodal view` of this plate evaluates, through the same disk cache: the README's
+    # next step, the viewer on the demo plate, opens at once
+    graph = plate_analysis(pattern, scene.fps, os.path.join(folder, "plate", "mask.png"), cache_dir=default_cache_dir())
+    bank = graph.evaluate("bank", 1)
+    dropped: list = []
+    peaks, modeset = select_modes(bank, count=len(scene.frequencies), dropped=dropped)
+    analysis = Analysis(bank, peaks, modeset, dropped)
     modes_path = os.path.join(folder, "modes.exr")
     write_modes(modes_path, analysis.modeset)
     report = write_report(analysis, os.path.join(folder, "report"))

@@ -558,8 +558,10 @@ def _roots(*paths: Path) -> list[Path]:
     return roots
 
 
-def _open_plate(source, fps, mask, frames, output, cache_dir) -> Session:
-    """A plate: read → flow → mode_bank → selector, as a generated shot (so the cache is shared)."""
+def plate_analysis(source, fps=None, mask=None, frames=None, cache_dir=None):
+    """The analysis of a plate as a shot graph, read → flow → mode_bank → selector (nodes ``bank``
+    and ``select``): what ``vfxmodal view PLATE`` evaluates, so that whoever else evaluates it (the
+    demo) leaves the analysis in the same disk cache."""
     import yaml
 
     from vfxmodal.graph.shot import load_shot
@@ -581,7 +583,12 @@ def _open_plate(source, fps, mask, frames, output, cache_dir) -> Session:
     with tempfile.TemporaryDirectory() as tmp:
         shot = Path(tmp) / "view.yaml"
         shot.write_text(yaml.safe_dump(doc))
-        graph = load_shot(shot, cache_dir=cache_dir)
+        return load_shot(shot, cache_dir=cache_dir)
+
+
+def _open_plate(source, fps, mask, frames, output, cache_dir) -> Session:
+    """A plate: its :func:`plate_analysis` (so the cache is shared)."""
+    graph = plate_analysis(source, fps, mask, frames, cache_dir)
     out = Path(output or "modes.exr").resolve()
     return _graph_session(Path(source).resolve(), "plate", graph, "bank", "select", out, None)
 
