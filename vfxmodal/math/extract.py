@@ -364,6 +364,15 @@ def select_peaks(
                     dropped.append((float(peak.frequency), float(peak.snr_db), why))
                 continue
             chosen.append((peak, test))
+        if chosen and len(chosen) < count:
+            log.info(
+                "%d of the %d modes asked for: every other peak in the band was dropped (said above) or does "
+                "not rise %g dB over the noise floor with %g dB of prominence",
+                len(chosen),
+                count,
+                MIN_SNR_DB,
+                min_prominence_db,
+            )
         if not chosen:
             raise SelectionError(
                 f"no mode found between {fmin or 0:g} and {fmax if fmax is not None else nyq:g} Hz: no spectral "
