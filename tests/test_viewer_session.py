@@ -69,6 +69,7 @@ def test_save_writes_the_mode_file_and_the_shots_selector_keeping_comments(demo_
     assert asked.value.status == 409 and asked.value.extra["confirm"] == [str(shot)]
     assert shot.read_text() == SHOT and not s.modes_path.exists()
     res = s.save([*s.selected, c.id], confirmed=True)
+    assert s.save(list(s.selected))["written"]  # asked once: saving again needs no second yes
     text = shot.read_text()
     assert "# my shot" in text and "# the bar" in text and "count" not in text
     assert "freqs: 2.50" in text and ",11.00" in text

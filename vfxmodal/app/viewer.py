@@ -328,6 +328,7 @@ class Session:
         over = [str(p) for p in targets if p.exists() and p.resolve() not in self.named]
         if over and not confirmed:
             raise RequestError(409, f"save: this overwrites {', '.join(over)}; confirm to go on", confirm=over)
+        self.named |= {p.resolve() for p in targets}  # asked once: the next save goes ahead
         with self.lock:
             if self.bank is not None:
                 # fit the selection jointly, as `vfxmodal modes --freqs` would (with several objects,
