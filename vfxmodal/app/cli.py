@@ -358,17 +358,23 @@ def _load(args: argparse.Namespace, variables: dict | None = None):
     return load_shot(args.shot, variables=variables, sets=args.set, cache_dir=_cache_dir(args))
 
 
-def cmd_render(args: argparse.Namespace) -> int:
-    from vfxmodal.graph.render_loop import render
+def _frames_arg(args: argparse.Namespace) -> list[int] | None:
+    """A shot command's ``--frames`` as frame numbers (None: the shot's own)."""
+    if not args.frames:
+        return None
     from vfxmodal.graph.shot import parse_frames
 
+    try:
+        return parse_frames(args.frames)
+    except ParameterError as exc:
+        raise ParameterError(f"--frames: {exc}") from None
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from vfxmodal.graph.render_loop import render
+
     graph = _load(args)
-    frames = None
-    if args.frames:
-        try:
-            frames = parse_frames(args.frames)
-        except ParameterError as exc:
-            raise ParameterError(f"--frames: {exc}") from None
+    frames = _frames_arg(args)
     with _analysis_chunks(args) as graph.chunks:
         result = render(graph, frames, skip_existing=args.skip_existing)
     if args.debug:
@@ -488,15 +494,7 @@ def cmd_preview(args: argparse.Namespace) -> int:
         if args.fps:
             raise ParameterError("--fps is for a sequence; a shot plays at its own fps")
         args.shot = args.input
-        frames = None
-        if args.frames:
-            from vfxmodal.graph.shot import parse_frames
-
-            try:
-                frames = parse_frames(args.frames)
-            except ParameterError as exc:
-                raise ParameterError(f"--frames: {exc}") from None
-        out = shot_preview(_load(args), args.output, args.plot, frames)
+        out = shot_preview(_load(args), args.output, args.plot, _frames_arg(args))
     else:
         if args.plot or args.set or args.frames:
             raise ParameterError("--plot, --set and --frames need a shot file")

@@ -428,6 +428,27 @@ def _rest(plate, frame: int | None, size: tuple[int, int] | None) -> np.ndarray:
     return rgb
 
 
+def _source_kind(source: str, fps, mask, frames) -> str:
+    """ "shot", "modes" (a mode file) or "plate"; --fps/--mask/--frames with a shot or a mode file is a
+    mistake, said here."""
+    low = source.lower()
+    kind = "plate"
+    if low.endswith((".yaml", ".yml")):
+        kind = "shot"
+    elif low.endswith(".exr") and "#" not in source and "%" not in source and "@" not in source:
+        from vfxmodal.io.modefile import read_mode_header
+
+        try:
+            read_mode_header(source)
+            kind = "modes"
+        except VfxmodalError:
+            pass
+    if kind != "plate" and (fps or mask or frames):
+        has = "a shot says them in its nodes" if kind == "shot" else "a mode file has its modes"
+        raise ParameterError(f"--fps, --mask and --frames are for a plate; {has}")
+    return kind
+
+
 def open_session(
     source: str,
     *,
@@ -439,8 +460,16 @@ def open_session(
 ) -> Session:
     """Open a plate, a mode file or a shot for viewing (the analysis through the disk cache)."""
     from vfxmodal.io.mask import matte_path
+    from vfxmodal.io.modefile import read_modes
 
-    session = _open(source, fps=fps, mask=mask, frames=frames, output=output, cache_dir=cache_dir)
+    kind = _source_kind(source, fps, mask, frames)
+    path = Path(source)
+    if kind == "shot":
+        session = _open_shot(path.resolve(), output, cache_dir)
+    elif kind == "modes":
+        session = _modes_session(path.resolve(), read_modes(source), Path(output or source).resolve())
+    else:
+        session = _open_plate(source, fps, mask, frames, output, cache_dir)
     if output:
         session.named = {Path(output).resolve(), Path(matte_path(output)).resolve()}
     return session
@@ -457,62 +486,19 @@ def check_source(
     """What can be said of a source before its analysis, in a moment: raises the user's mistakes
     (a shot's problems, a plate that cannot be read, a mask of the wrong size). Returns whether
     opening it needs an analysis (a plate or a shot; a mode file opens at once)."""
-    low = source.lower()
-    if low.endswith((".yaml", ".yml")):
-        if fps or mask or frames:
-            raise ParameterError("--fps, --mask and --frames are for a plate; a shot says them in its nodes")
+    kind = _source_kind(source, fps, mask, frames)
+    if kind == "shot":
         from vfxmodal.graph.shot import load_shot
 
         load_shot(Path(source), cache_dir=cache_dir)
-        return True
-    if low.endswith(".exr") and "#" not in source and "%" not in source and "@" not in source:
-        from vfxmodal.io.modefile import read_mode_header
+    elif kind == "plate":
+        from vfxmodal.io.mask import read_mask
+        from vfxmodal.io.plate import Plate
 
-        try:
-            read_mode_header(source)
-            return False
-        except VfxmodalError:
-            pass
-    from vfxmodal.io.mask import read_mask
-    from vfxmodal.io.plate import Plate
-
-    plate = Plate(source, fps=fps, frames=frames)
-    if mask:
-        read_mask(mask, plate)
-    return True
-
-
-def _open(
-    source: str,
-    *,
-    fps: float | None = None,
-    mask: str | None = None,
-    frames: str | None = None,
-    output: str | None = None,
-    cache_dir: str | None = None,
-) -> Session:
-    from vfxmodal.io.modefile import read_modes
-
-    path = Path(source)
-    low = source.lower()
-    if low.endswith((".yaml", ".yml")):
-        if fps or mask or frames:
-            raise ParameterError("--fps, --mask and --frames are for a plate; a shot says them in its nodes")
-        return _open_shot(path.resolve(), output, cache_dir)
-    if low.endswith(".exr") and "#" not in source and "%" not in source and "@" not in source:
-        from vfxmodal.io.modefile import read_mode_header
-
-        try:
-            read_mode_header(source)
-            is_modes = True
-        except VfxmodalError:
-            is_modes = False
-        if is_modes:
-            if fps or mask or frames:
-                raise ParameterError("--fps, --mask and --frames are for a plate; a mode file has its modes")
-            modeset = read_modes(source)
-            return _modes_session(path.resolve(), modeset, Path(output or source).resolve())
-    return _open_plate(source, fps, mask, frames, output, cache_dir)
+        plate = Plate(source, fps=fps, frames=frames)
+        if mask:
+            read_mask(mask, plate)
+    return kind != "modes"
 
 
 def _modes_session(path: Path, modeset: ModeSet, out: Path) -> Session:
