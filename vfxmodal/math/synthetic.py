@@ -76,14 +76,45 @@ def band_limited_texture(shape: tuple[int, int], rng: np.random.Generator, fmax:
 
 @dataclass
 class Bar:
-    """A cantilever bar in the scene, in pixels: clamp at x0, free tip at x1, centre row y, thickness."""
+    """A bar in the scene, in pixels: clamp at (x0, y), free tip (or second clamp) at x1 along its axis
+    (length x1 − x0), thickness across it.
+
+    ``angle`` turns the bar about its clamp, degrees (0: pointing right; −90: upright, growing up from
+    the clamp). ``support`` is ``"cantilever"`` (clamped at x0, free at x1: Euler–Bernoulli bending
+    modes, sections turning with the slope) or ``"string"`` (held at both ends: sin((n + 1)πs)
+    across it, harmonics at integer ratios).
+    """
 
     x0: float
     x1: float
     y: float
     thickness: float
-    modes: list[tuple[float, float, float]]  # (frequency Hz, damping ratio, tip amplitude px)
+    modes: list[tuple[float, float, float]]  # (frequency Hz, damping ratio, peak amplitude px)
     color: tuple[float, float, float] = (0.95, 0.62, 0.30)
+    angle: float = 0.0
+    support: str = "cantilever"
+
+    def axes(self, xx: np.ndarray, yy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each pixel's (along, across) coordinates in px from the clamp, along and across the axis."""
+        a = np.deg2rad(self.angle)
+        ca, sa = np.cos(a), np.sin(a)
+        return (xx - self.x0) * ca + (yy - self.y) * sa, -(xx - self.x0) * sa + (yy - self.y) * ca
+
+    def shape(self, xx: np.ndarray, yy: np.ndarray, n: int) -> np.ndarray:
+        """Mode ``n``'s displacement (H, W, 2) (x, y) per unit coordinate (1 at the tip or the antinode)."""
+        length = self.x1 - self.x0
+        u, v = self.axes(xx, yy)
+        s = u / length
+        if self.support == "string":
+            w, axial = np.where((s >= 0) & (s <= 1), np.sin((n + 1) * np.pi * np.clip(s, 0, 1)), 0.0), 0.0 * s
+        elif self.support == "cantilever":
+            w, slope = cantilever_shape(s, n)
+            axial = -v * slope / length  # Euler–Bernoulli kinematics: sections stay normal to the neutral axis
+        else:
+            raise ValueError(f"support: expected 'cantilever' or 'string', got {self.support!r}")
+        a = np.deg2rad(self.angle)
+        ca, sa = np.cos(a), np.sin(a)
+        return np.stack([-sa * w + ca * axial, ca * w + sa * axial], -1).astype(np.float32)
 
 
 @dataclass
@@ -140,18 +171,13 @@ class SyntheticScene:
             self._bg_rgb = (cover * bark + (1 - cover) * self._bg_rgb).astype(np.float32)
         if self.hand is not None:
             self._hand_tex = ndi.spline_filter(0.55 + 0.25 * band_limited_texture((h, w), rng), order=3)
-        self._layers = []
+        self._layers, self._boxes = [], []
         freqs, damps, shapes, owner, amps = [], [], [], [], []
         mask = np.zeros((h, w), np.float32)
         bar_masks = []
         for bi, bar in enumerate(self.bars):
-            s = (xx - bar.x0) / (bar.x1 - bar.x0)
             for n, (f, xi, amp) in enumerate(bar.modes):
-                dy, slope = cantilever_shape(s, n)
-                shape = np.zeros((h, w, 2), np.float32)
-                shape[:, :, 1] = dy
-                # Euler–Bernoulli kinematics: sections stay normal to the neutral axis
-                shape[:, :, 0] = -(yy - bar.y) * slope / (bar.x1 - bar.x0)
+                shape = bar.shape(xx, yy, n)
                 freqs.append(f)
                 damps.append(xi)
                 amps.append(amp)
@@ -159,6 +185,8 @@ class SyntheticScene:
                 owner.append(bi)
             tex = 0.5 + 0.2 * band_limited_texture((h, w), rng)
             alpha = _bar_alpha(xx, yy, bar)
+            rows, cols = np.flatnonzero(alpha.any(axis=1)), np.flatnonzero(alpha.any(axis=0))
+            self._boxes.append((rows[0], rows[-1] + 1, cols[0], cols[-1] + 1) if rows.size else (0, 0, 0, 0))
             bar_masks.append(alpha > 0)  # every pixel the bar covers, its anti-aliased edge too, moves with it
             mask = np.maximum(mask, (alpha > 0.5).astype(np.float32))
             self._layers.append(
@@ -171,10 +199,13 @@ class SyntheticScene:
         self.q = _modal_coordinates(
             self.frequencies, self.dampings, np.array(amps), self.frames, self.fps, self.excitation, rng
         )
-        self.shapes = np.stack(shapes)
+        self.shapes = np.stack(shapes) if shapes else np.zeros((0, h, w, 2), np.float32)
         # ground truth lives on each mode's own bar
-        self.shapes *= np.stack([bar_masks[b] for b in self.owner])[:, :, :, None]
-        self._fields = [np.stack(shapes)[self.owner == bi] for bi in range(len(self.bars))]
+        for k, b in enumerate(self.owner):
+            self.shapes[k] *= bar_masks[b][:, :, None]
+        # the warp reads each bar's motion beyond its edge too (where its pixels move to)
+        smooth = np.stack(shapes) if shapes else self.shapes
+        self._fields = [smooth[self.owner == bi] for bi in range(len(self.bars))]
 
     def displacement(self, t: int) -> np.ndarray:
         """True displacement (2, H, W) at frame t on the bars (rest coordinates), zero elsewhere."""
@@ -187,12 +218,16 @@ class SyntheticScene:
         h, w = self.height, self.width
         img = self._bg_rgb.copy()
         for bi, (coef, alpha, color) in enumerate(self._layers):
-            bar = self.bars[bi]
             qv = self.q[t, self.owner == bi]
             field = np.tensordot(qv, self._fields[bi], axes=1)  # (H, W, 2) on rest coordinates
-            margin = int(np.ceil(np.abs(field[:, :, 1]).max() + bar.thickness / 2 + 4))
-            r0, r1 = max(0, int(bar.y - margin)), min(h, int(bar.y + margin) + 1)
-            yy, xx = np.mgrid[r0:r1, 0:w].astype(np.float64)
+            if not field.shape[0]:
+                field = np.zeros((h, w, 2), np.float32)
+            # the rows and columns the bar can reach: its cover at rest, out by its largest displacement
+            b0, b1, c0, c1 = self._boxes[bi]
+            margin = int(np.ceil(np.abs(field[b0:b1, c0:c1]).max(initial=0.0) + 4))
+            r0, r1 = max(0, b0 - margin), min(h, b1 + margin)
+            c0, c1 = max(0, c0 - margin), min(w, c1 + margin)
+            yy, xx = np.mgrid[r0:r1, c0:c1].astype(np.float64)
             X, Y = xx.copy(), yy.copy()
             for _ in range(3):  # solve x = X + D(X) for the rest position X of each output pixel
                 dx = ndi.map_coordinates(field[:, :, 0], [Y, X], order=1, mode="nearest")
@@ -200,8 +235,8 @@ class SyntheticScene:
                 X, Y = xx - dx, yy - dy
             tex = ndi.map_coordinates(coef, [Y, X], order=3, prefilter=False, mode="mirror")
             a = ndi.map_coordinates(alpha, [Y, X], order=1, mode="constant")
-            region = img[r0:r1]
-            img[r0:r1] = a[:, :, None] * (tex[:, :, None] * color) + (1 - a[:, :, None]) * region
+            region = img[r0:r1, c0:c1]
+            img[r0:r1, c0:c1] = a[:, :, None] * (tex[:, :, None] * color) + (1 - a[:, :, None]) * region
         if self.hand is not None:
             img = self._draw_hand(img, t)
         if self.noise > 0:
@@ -252,6 +287,8 @@ def _modal_coordinates(
     wanders, as it does in operational modal analysis.
     """
     k = len(freqs)
+    if not k:
+        return np.zeros((frames, 0))  # a still scene
     forces = rng.standard_normal((frames, k))
     if excitation == "tap":
         forces *= 0.02
@@ -272,13 +309,17 @@ def _modal_coordinates(
 
 
 def _bar_alpha(xx: np.ndarray, yy: np.ndarray, bar: Bar) -> np.ndarray:
-    """Anti-aliased coverage of a bar with a rounded free end (1 inside, 0 outside, ~1 px ramp)."""
+    """Anti-aliased coverage of a bar (1 inside, 0 outside, ~1 px ramp): a cantilever with a rounded
+    free end, from 4 px behind its clamp; a string cut square at both ends."""
     half = bar.thickness / 2
-    dist_y = np.abs(yy - bar.y) - half
-    dist_x = np.maximum(xx - bar.x1, 0.0)
-    d = np.where(xx > bar.x1, np.hypot(dist_x, np.abs(yy - bar.y)) - half, dist_y)
+    u, v = bar.axes(xx, yy)
+    length = bar.x1 - bar.x0
+    if bar.support == "string":
+        ends = np.clip(0.5 + u, 0, 1) * np.clip(0.5 + length - u, 0, 1)
+        return np.clip(0.5 - (np.abs(v) - half), 0.0, 1.0) * ends
+    d = np.where(u > length, np.hypot(u - length, np.abs(v)) - half, np.abs(v) - half)
     cover = np.clip(0.5 - d, 0.0, 1.0)
-    return np.where(xx < bar.x0 - 4, 0.0, cover)
+    return np.where(u < -4, 0.0, cover)
 
 
 def bar_scene(
