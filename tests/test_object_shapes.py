@@ -217,3 +217,18 @@ def test_a_label_image_gives_each_object_its_modes_in_a_shot_file(tmp_path):
     assert label_levels(np.where(labels > 0, 1.0, 0.0).astype(np.float32)) == 0
     assert label_levels((labels * 2 / 255).astype(np.float32)) == 0
     assert label_levels((labels / 255).astype(np.float32)) == 2
+
+
+def test_an_object_that_does_not_move_leaves_the_others_their_modes(bar, caplog):
+    """Two masks, the second over still background: the first object keeps its modes (as with its
+    mask alone), the second is said to have none."""
+    scene, path = bar
+    plate = Plate(path, fps=scene.fps)
+    still = np.zeros(scene.mask.shape, np.float32)
+    still[:20, :60] = 1  # a corner of background the bar never reaches
+    alone = extract_modes(plate, mask=scene.mask, count=3).modeset.modes
+    both = extract_modes(plate, mask=[scene.mask, still], count=3).modeset.modes
+    assert len(both) == len(alone) == 3
+    assert np.allclose([m.frequency for m in both], [m.frequency for m in alone], atol=0.01)
+    assert {m.object for m in both} == {1}
+    assert any("object 2: no mode found" in r.getMessage() for r in caplog.records)

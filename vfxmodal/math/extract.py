@@ -689,20 +689,25 @@ def select_modes(
     if bank.objects is None:
         peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=dropped)
         return peaks, extract_shapes(bank, peaks)
-    parts, all_peaks = [], []
+    parts, all_peaks, still = [], [], []
     for i in range(1, int(bank.objects.max()) + 1):
         part = object_bank(bank, (bank.objects == i).astype(np.float32))
+        mine: list = []
         try:
-            mine: list = []
             peaks = select_peaks(part, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=mine)
         except SelectionError as exc:
-            raise SelectionError(f"object {i}: {exc}") from None
+            # an object that does not move is told, and the others keep their modes
+            log.warning("object %d: %s", i, exc)
+            still.append(f"object {i}: {exc}")
+            continue
         finally:
             if dropped is not None:
                 dropped += [(f, db, f"object {i}: {why}") for f, db, why in mine]
-        log.info("object %d: %s", i, ", ".join(f"{p.frequency:.4g} Hz" for p in peaks) or "no modes")
+        log.info("object %d: %s", i, ", ".join(f"{p.frequency:.4g} Hz" for p in peaks))
         parts.append((i, extract_shapes(part, peaks)))
         all_peaks += peaks
+    if not parts:
+        raise SelectionError("; ".join(still))
     return sorted(all_peaks, key=lambda p: p.frequency), merge_objects(parts)
 
 
