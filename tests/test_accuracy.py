@@ -1,0 +1,80 @@
+"""The accuracy benchmark's fast subset (benchmarks/bench_accuracy.py --fast): scenes of the
+randomised family, their seeds drawn each run and printed (``VFXMODAL_ACCURACY_SEED`` repeats a run).
+
+The bounds sit under the distribution of the same figures over 10-scene draws of the family (see
+``FIGURES``). They are far from the issue's goals (0.95): they guard what the analysis does today.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+
+import numpy as np
+import pytest
+
+from vfxmodal.math.scene_family import draw_scene, run_scene, summarise
+from vfxmodal.math.synthetic import Bar, SyntheticScene
+
+SCENES = 10
+# the fast family over 40 seeds (500..539, 2026-12-19): recall 0.578, precision 0.685, median MAC 0.471;
+# over 2000 draws of 10 of those scenes the 0.5th percentiles are recall 0.29, precision 0.43, MAC 0.20
+# (the means 0.57, 0.70, 0.50): a bound there fails one run in two hundred by chance, and fails a
+# change that doubles the misses, the extras or the shapes' loss of MAC
+FIGURES = {"recall": 0.28, "precision": 0.42, "mac": 0.20}
+
+def test_scene_family_fast_subset(tmp_path):
+    first = int(os.environ.get("VFXMODAL_ACCURACY_SEED", secrets.randbelow(10**6)))
+    seeds = range(first, first + SCENES)
+    print(f"accuracy seeds {first}..{first + SCENES - 1} (VFXMODAL_ACCURACY_SEED={first} repeats them)")
+    results = [run_scene(draw_scene(seed, fast=True), tmp_path) for seed in seeds]
+    s = summarise(results)
+    print(s)
+    where = f"seeds {first}..{first + SCENES - 1}"
+    assert s["still_modes"] == 0, where
+    if s["modes"]:
+        assert s["recall"] >= FIGURES["recall"], (where, s["recall"])
+    assert s["precision"] >= FIGURES["precision"] or s["modes"] == 0, (where, s["precision"])
+    if np.isfinite(s["mac"][0]):
+        assert s["mac"][0] >= FIGURES["mac"], (where, s["mac"])
+
+
+def test_scene_family_is_reproducible_and_varied():
+    """The same seed draws the same scene; the family's draws cover what it promises."""
+    a, b = draw_scene(11, fast=True), draw_scene(11, fast=True)
+    assert a.description == b.description
+    assert np.array_equal(a.scene.render_u8(7), b.scene.render_u8(7))
+    draws = [draw_scene(s, fast=True) for s in range(60)]
+    supports = {bar.support for d in draws for bar in d.scene.bars}
+    tilted = {round(bar.angle) % 90 != 0 for d in draws for bar in d.scene.bars}
+    assert supports == {"cantilever", "string"} and tilted == {True, False}
+    assert {d.masks for d in draws} == {"none", "one", "each"}
+    assert {d.scene.excitation for d in draws} == {"tap", "kicks", "ambient"}
+    assert any(not len(d.scene.frequencies) for d in draws)  # still scenes
+    assert {len(d.scene.bars) for d in draws} >= {1, 2, 3}
+
+
+@pytest.mark.parametrize("angle, support", [(-90.0, "cantilever"), (30.0, "cantilever"), (0.0, "string")])
+def test_a_turned_bar_moves_as_its_truth_says(angle, support):
+    """The rendered bar moves by its true shape: inside the bar near its tip (a string: its middle)
+    the picture is displaced by the true displacement (Lucas–Kanade over that stretch, iterated),
+    to within 10 % (measured 0.4 % upright and along, 8 % at 30°, where the estimate blends a varying shape)."""
+    import cv2
+
+    bar = Bar(80, 180, 100, 16, [(2.0, 0.01, 1.0)], angle=angle, support=support)
+    scene = SyntheticScene(260, 220, 4, 30.0, [bar], 0.0, 3, "tap")
+    scene.q[:] = np.array([[0.0], [0.5], [0.0], [0.0]])
+    a, b = scene.render(0).mean(-1), scene.render(1).mean(-1)
+    yy, xx = np.mgrid[0:220, 0:260].astype(np.float64)
+    u_along, v_across = bar.axes(xx, yy)
+    s = (0.45, 0.55) if support == "string" else (0.8, 0.9)
+    where = (u_along > s[0] * 100) & (u_along < s[1] * 100) & (np.abs(v_across) < 4)
+    truth = scene.displacement(1)[:, where].mean(axis=1)
+    gy, gx = np.gradient(a)
+    d = np.zeros(2)
+    for _ in range(4):  # sample frame 1 where frame 0's points went, until the residual stops moving
+        back = cv2.remap(b, (xx + d[0]).astype(np.float32), (yy + d[1]).astype(np.float32), cv2.INTER_CUBIC)
+        g = np.stack([gx[where], gy[where]], 1)
+        d = d - np.linalg.lstsq(g, (back - a)[where], rcond=None)[0]
+    assert np.hypot(*truth) > 0.3
+    assert np.hypot(*(d - truth)) < 0.1 * np.hypot(*truth), (d, truth)
