@@ -23,6 +23,7 @@ SCENES = 10
 # change that doubles the misses, the extras or the shapes' loss of MAC
 FIGURES = {"recall": 0.28, "precision": 0.42, "mac": 0.20}
 
+
 def test_scene_family_fast_subset(tmp_path):
     first = int(os.environ.get("VFXMODAL_ACCURACY_SEED", secrets.randbelow(10**6)))
     seeds = range(first, first + SCENES)
