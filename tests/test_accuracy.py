@@ -18,10 +18,11 @@ from vfxmodal.math.synthetic import Bar, SyntheticScene
 
 SCENES = 10
 # the fast family over 40 seeds (500..539, 2026-12-19): recall 0.578, precision 0.685, median MAC 0.471;
-# over 2000 draws of 10 of those scenes the 0.5th percentiles are recall 0.29, precision 0.43, MAC 0.20
-# (the means 0.57, 0.70, 0.50): a bound there fails one run in two hundred by chance, and fails a
-# change that doubles the misses, the extras or the shapes' loss of MAC
-FIGURES = {"recall": 0.28, "precision": 0.42, "mac": 0.20}
+# over 2000 draws of 10 of those scenes: means 0.57, 0.70, 0.50, 0.5th percentiles 0.29, 0.43, 0.20,
+# lowest 0.18, 0.33, 0.14. The bounds sit near the lowest, so that a run fails by chance about once
+# in a thousand (a CI failure blocks landing), and still fail a change that doubles the misses or the
+# shapes' loss of MAC (recall 0.14, MAC 0.0); doubling the extras (precision 0.40) passes
+FIGURES = {"recall": 0.2, "precision": 0.35, "mac": 0.15}
 
 
 def test_scene_family_fast_subset(tmp_path):
