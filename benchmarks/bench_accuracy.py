@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from vfxmodal.math.scene_family import badness, draw_scene, run_scene, summarise
+from vfxmodal.math.scene_family import badness, draw_scene, recall_by, run_scene, summarise
 
 
 def line(r: dict) -> str:
@@ -47,6 +47,8 @@ def print_summary(results: list[dict]) -> dict:
     print(f"  MAC median {s['mac'][0]:.3f}  p10 {s['mac'][1]:.3f}")
     print(f"  energy off the objects median {100 * s['off_object'][0]:.2f} %  p90 {100 * s['off_object'][1]:.2f} %")
     print(f"  damping within its reported bounds {100 * s['damping_contained']:.0f} %")
+    for name, bands in recall_by(results).items():
+        print(f"  recall by {name}: " + ", ".join(f"{b} {r:.2f} ({n})" for b, r, n in bands))
     for rule, (real, other) in sorted(s["rules"].items()):
         print(f"  dropped as '{rule}': {real} true modes, {other} others")
     worst = sorted(results, key=badness, reverse=True)[:5]

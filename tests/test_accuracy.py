@@ -82,3 +82,40 @@ def test_a_turned_bar_moves_as_its_truth_says(angle, support):
         d = d - np.linalg.lstsq(g, (back - a)[where], rcond=None)[0]
     assert np.hypot(*truth) > 0.3
     assert np.hypot(*(d - truth)) < 0.1 * np.hypot(*truth), (d, truth)
+
+
+def test_scoring_pairs_found_modes_with_the_truth():
+    """score(): a found mode at a true mode's frequency with its shape is a hit (MAC 1, error in %
+    and bins), one at no true frequency is an extra, a true mode of >= 0.1 px not found is a miss;
+    recall_by() puts each in its band."""
+    from types import SimpleNamespace
+
+    from vfxmodal.math.scene_family import recall_by, score
+
+    drawn = draw_scene(11, fast=True)
+    scene = drawn.scene
+    assert len(scene.frequencies) >= 1
+    k = int(np.argmax([np.abs(scene.q[:, i]).max() for i in range(len(scene.frequencies))]))
+    hit = SimpleNamespace(
+        frequency=scene.frequencies[k] * 1.002,
+        shape=scene.shapes[k].astype(np.complex64),
+        damping=scene.dampings[k],
+        damping_error=0.1 * scene.dampings[k],
+        damping_resolved=True,
+    )
+    extra = SimpleNamespace(
+        frequency=0.47 * scene.fps,
+        shape=scene.shapes[k].astype(np.complex64),
+        damping=0.01,
+        damping_error=0.001,
+        damping_resolved=True,
+    )
+    r = score(drawn, [hit, extra])
+    counted = sum(t["counted"] for t in r["true"])
+    assert (r["tp"], r["fp"], r["fn"]) == (1, 1, counted - 1)
+    found = r["found"][0]
+    assert found["true"] == k and found["mac"] > 0.999 and abs(found["error_pct"] - 0.2) < 1e-6
+    assert abs(found["error_bins"] - 0.002 * scene.frequencies[k] * scene.frames / scene.fps) < 1e-6
+    assert found["damping_contains"] and found["off"] < 1e-6
+    bands = recall_by([r])
+    assert sum(n for _, _, n in bands["amplitude"]) == counted

@@ -343,6 +343,33 @@ def summarise(results: list[dict]) -> dict:
     }
 
 
+def recall_by(results: list[dict]) -> dict[str, list[tuple[str, float, int]]]:
+    """Recall of the counted true modes by peak amplitude (px), by cycles per clip and by the
+    plate's CRF: ``{"amplitude": [(band, recall, modes), ...], ...}``, to see where modes are lost."""
+    rows = []
+    for r in results:
+        words = r["description"].split()
+        fps, frames = float(words[0]), int(words[2])
+        crf = int(r["description"].split("CRF ")[1].split(",")[0])
+        rows += [
+            (t["found"] is not None, t["amplitude"], t["frequency"] * frames / fps, crf)
+            for t in r["true"]
+            if t["counted"]
+        ]
+    bands = {
+        "amplitude": (1, [(0.1, 0.2), (0.2, 0.5), (0.5, 1.0), (1.0, np.inf)], "{:g}-{:g} px"),
+        "cycles": (2, [(0, 8), (8, 20), (20, 100), (100, np.inf)], "{:g}-{:g} cycles"),
+        "crf": (3, [(18, 23), (23, 27), (27, 31)], "CRF {:g}-{:g}"),
+    }
+    out: dict = {}
+    for name, (col, edges, label) in bands.items():
+        out[name] = []
+        for lo, hi in edges:
+            sel = [row[0] for row in rows if lo <= row[col] < hi]
+            out[name].append((label.format(lo, hi), float(np.mean(sel)) if sel else float("nan"), len(sel)))
+    return out
+
+
 def badness(result: dict) -> tuple:
     """How badly a scene went, for the worst-five list: misses and extras first, then the worst MAC."""
     macs = [f["mac"] for f in result["found"] if f["true"] is not None]
@@ -374,6 +401,7 @@ __all__ = [
     "covers",
     "draw_scene",
     "oracle",
+    "recall_by",
     "run_scene",
     "score",
     "summarise",
