@@ -151,3 +151,23 @@ def test_a_long_clip_shows_a_randomly_kicked_resolved_mode_as_one_peak():
     # medians read 7.9 dB at best there: no candidate at all)
     assert len(near) == 1 and abs(near[0].frequency - f0) < 1.0 and near[0].snr_db > 17
     assert floor.shape == (32, n)
+
+
+def test_a_peak_beside_the_bins_kept_from_dc_is_a_candidate():
+    """A fundamental of four cycles per clip sits at bin 4, next to the three bins kept from DC: its
+    prominence is measured over the whole spectrum (the band only says where a peak may lie), so it
+    is a candidate; before, cut at bin 3, it had no side to stand above (the benchmark's seed 1026:
+    0.54 Hz at 1 px, never reported)."""
+    from vfxmodal.math.peaks import candidate_peaks
+
+    freqs = np.arange(64) * 0.13
+    db = np.full(64, 2.0)
+    db[:3] = [14.0, 12.0, 12.0]  # the slow drift near DC
+    db[3:7] = [25.5, 25.6, 25.4, 22.0]  # the mode, its multitaper plateau reaching the band's edge
+    snr = 10 ** (db / 10)
+    power = snr * 1e-4
+    peaks = candidate_peaks(freqs, snr, power)
+    assert [p.bin for p in peaks] == [4], [p.bin for p in peaks]
+    assert peaks[0].prominence_db > 10
+    # a band that starts above it still does not report it
+    assert candidate_peaks(freqs, snr, power, fmin=0.8) == []

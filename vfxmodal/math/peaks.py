@@ -161,13 +161,18 @@ def candidate_peaks(
     df = float(freqs[1] - freqs[0])
     db = 10 * np.log10(np.maximum(snr, 1e-30))
     distance = max(1, int(round((min_separation or (2 * TAPER_NW - 1) * df) / df)))
-    idx, props = scipy.signal.find_peaks(db[lo : hi + 1], prominence=min_prominence_db, distance=distance)
+    # prominence is measured over the whole spectrum and the band only says where a peak may lie: cut
+    # at the band's edge, a peak beside it (a fundamental of four cycles per clip, next to the bins
+    # kept from DC) had no side to stand above and was never a candidate
+    idx, props = scipy.signal.find_peaks(db, prominence=min_prominence_db, distance=distance)
+    inside = (idx >= lo) & (idx <= hi)
+    idx, prominences = idx[inside], props["prominences"][inside]
     # the multitaper maximum can sit up to 2 bins from the line: rank by the strongest bin around it
-    near = [float(power[max(0, lo + i - 2) : lo + i + 3].max()) for i in idx]
+    near = [float(power[max(0, i - 2) : i + 3].max()) for i in idx]
     out = [
-        Peak(float(freqs[lo + i]), int(lo + i), near[j], float(db[lo + i]), float(p))
-        for j, (i, p) in enumerate(zip(idx, props["prominences"], strict=True))
-        if db[lo + i] >= MIN_SNR_DB
+        Peak(float(freqs[i]), int(i), near[j], float(db[i]), float(p))
+        for j, (i, p) in enumerate(zip(idx, prominences, strict=True))
+        if db[i] >= MIN_SNR_DB
     ]
     return sorted(out, key=lambda p: -p.power)
 
