@@ -230,7 +230,9 @@ def test_a_recorded_take_renders_as_the_page_showed_it(page, viewer, tmp_path):
     print(f"PSNR page vs render: {worst:.1f} dB, outside the holes {worst_outside:.1f} dB")
     assert worst >= 43, f"worst PSNR {worst:.1f} dB"  # measured 45.8-52 dB (inpainting: Telea vs the page's fill)
     # the warp itself is the batch forward warp (the page inverts it; same 2x2 splat coverage)
-    assert worst_outside >= 54, f"worst PSNR outside the holes {worst_outside:.1f} dB"  # measured 56.0-61 dB
+    # measured 53.6-61 dB: the take follows the mouse's timing, which the machine's load moves (53.6 and
+    # 55.5 dB from the same code, 2026-12-19)
+    assert worst_outside >= 52.5, f"worst PSNR outside the holes {worst_outside:.1f} dB"
 
 
 def test_the_page_steps_exactly_as_simulate(page):
