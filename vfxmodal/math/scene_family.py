@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from vfxmodal.math.synthetic import Bar, SyntheticScene, _bar_alpha, write_video
+from vfxmodal.math.shapes import mac
+from vfxmodal.math.synthetic import Bar, SyntheticScene, _bar_alpha, coverage, grown, write_video
 
 #: true modes whose peak displacement is below this (px) are not counted as missed when not found
 COUNTED_PX = 0.1
@@ -56,16 +57,8 @@ class FamilyScene:
         """The mask(s) the analysis is given, float32 (H, W) in {0, 1}."""
         if self.masks == "none":
             return None
-        size = 2 * self.pad + 1
-        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-        each = [cv2.dilate((c > 0.5).astype(np.uint8), disk).astype(np.float32) for c in covers(self.scene)]
+        each = [grown(c, self.pad) for c in coverage(self.scene)]
         return each if self.masks == "each" and len(each) > 1 else np.max(np.stack(each), axis=0)
-
-
-def covers(scene: SyntheticScene) -> list[np.ndarray]:
-    """Each object's coverage at rest (H, W) in [0, 1]."""
-    yy, xx = np.mgrid[0 : scene.height, 0 : scene.width].astype(np.float64)
-    return [_bar_alpha(xx, yy, bar) for bar in scene.bars]
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -223,8 +216,8 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
     ``fp``.
     """
     scene = drawn.scene
-    bins = scene.frames / scene.fps
-    cover = np.any(np.stack(covers(scene)) > 0, axis=0) if scene.bars else np.zeros((scene.height, scene.width), bool)
+    duration = scene.frames / scene.fps  # s: a frequency difference times this is in bins
+    cover = np.any(np.stack(coverage(scene)) > 0, axis=0) if scene.bars else np.zeros((scene.height, scene.width), bool)
     near = cv2.dilate(cover.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
     truth = [
         {"frequency": float(f), "damping": float(z), "amplitude": _peak_amplitude(scene, k), "found": None}
@@ -243,9 +236,9 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
         off = float(energy[~near].sum() / max(float(energy.sum()), 1e-30))
         found.append({"frequency": float(m.frequency), "true": None, "off": off, "mac": float("nan")})
         for k, t in enumerate(truth):
-            tol = max(MATCH_FRACTION * t["frequency"], MATCH_BINS / bins)
+            tol = max(MATCH_FRACTION * t["frequency"], MATCH_BINS / duration)
             if abs(m.frequency - t["frequency"]) <= tol:
-                pairs.append((_mac(shape, scene.shapes[k]), i, k))
+                pairs.append((mac(shape, scene.shapes[k].astype(np.complex64)), i, k))
     for mac_ik, i, k in sorted(pairs, reverse=True):
         if found[i]["true"] is None and truth[k]["found"] is None:
             found[i]["true"], truth[k]["found"] = k, i
@@ -255,7 +248,7 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
             found[i].update(
                 mac=mac_ik,
                 error_pct=100 * err / t["frequency"],
-                error_bins=err * bins,
+                error_bins=err * duration,
                 damping=float(m.damping),
                 damping_resolved=bool(m.damping_resolved),
                 damping_contains=bool(lo <= t["damping"] <= hi),
@@ -266,7 +259,7 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
         k = min(range(len(truth)), key=lambda k: abs(truth[k]["frequency"] - f), default=None)
         real = (
             k is not None
-            and abs(truth[k]["frequency"] - f) <= max(MATCH_FRACTION * truth[k]["frequency"], MATCH_BINS / bins)
+            and abs(truth[k]["frequency"] - f) <= max(MATCH_FRACTION * truth[k]["frequency"], MATCH_BINS / duration)
             and truth[k]["counted"]
             and truth[k]["found"] is None
         )
@@ -277,6 +270,9 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
     return {
         "seed": drawn.seed,
         "description": drawn.description,
+        "fps": scene.fps,
+        "frames": scene.frames,
+        "crf": drawn.crf,
         "still": not len(scene.frequencies),
         "true": truth,
         "found": found,
@@ -293,12 +289,6 @@ def _damping_interval(mode) -> tuple[float, float]:
     if mode.damping_resolved and np.isfinite(e):
         return z - 2 * e, z + 2 * e
     return 0.0, z
-
-
-def _mac(found: np.ndarray, true: np.ndarray) -> float:
-    from vfxmodal.math.shapes import mac
-
-    return mac(found, true.astype(np.complex64))
 
 
 def summarise(results: list[dict]) -> dict:
@@ -348,11 +338,8 @@ def recall_by(results: list[dict]) -> dict[str, list[tuple[str, float, int]]]:
     plate's CRF: ``{"amplitude": [(band, recall, modes), ...], ...}``, to see where modes are lost."""
     rows = []
     for r in results:
-        words = r["description"].split()
-        fps, frames = float(words[0]), int(words[2])
-        crf = int(r["description"].split("CRF ")[1].split(",")[0])
         rows += [
-            (t["found"] is not None, t["amplitude"], t["frequency"] * frames / fps, crf)
+            (t["found"] is not None, t["amplitude"], t["frequency"] * r["frames"] / r["fps"], r["crf"])
             for t in r["true"]
             if t["counted"]
         ]
@@ -398,7 +385,6 @@ def run_scene(drawn: FamilyScene, folder: str | os.PathLike, *, count: int = 10)
 __all__ = [
     "FamilyScene",
     "badness",
-    "covers",
     "draw_scene",
     "oracle",
     "recall_by",

@@ -461,9 +461,14 @@ def ambient_bar_scene(frames: int = 540, fps: float = 60.0, seed: int = 21) -> S
 
 def padded_mask(scene: SyntheticScene, pad: int) -> np.ndarray:
     """The scene's mask grown by ``pad`` px all round (float32, 0 or 1): a mask drawn generously."""
+    return grown(scene.mask, pad)
+
+
+def grown(cover: np.ndarray, pad: int) -> np.ndarray:
+    """Where ``cover`` (H, W) is over one half, grown by ``pad`` px all round (a disk): float32 0 or 1."""
     size = 2 * int(pad) + 1
     disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    return cv2.dilate((scene.mask > 0.5).astype(np.uint8), disk).astype(np.float32)
+    return cv2.dilate((cover > 0.5).astype(np.uint8), disk).astype(np.float32)
 
 
 def coverage(scene: SyntheticScene) -> list[np.ndarray]:
