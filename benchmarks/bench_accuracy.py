@@ -28,6 +28,7 @@ from vfxmodal.math.scene_family import badness, draw_scene, recall_by, run_scene
 def line(r: dict) -> str:
     found = " ".join(
         f"{f['frequency']:.4g}"
+        + ("~" if f.get("kind") == "operating" else "")
         + (f"({f['error_pct']:+.2f}%,MAC {f['mac']:.2f})" if f["true"] is not None else "(extra)")
         for f in r["found"]
     )
@@ -47,6 +48,11 @@ def print_summary(results: list[dict]) -> dict:
     print(f"  MAC median {s['mac'][0]:.3f}  p10 {s['mac'][1]:.3f}")
     print(f"  energy off the objects median {100 * s['off_object'][0]:.2f} %  p90 {100 * s['off_object'][1]:.2f} %")
     print(f"  damping within its reported bounds {100 * s['damping_contained']:.0f} %")
+    op = s["operating"]
+    print(
+        f"  machines (operating shapes): {op['found']} of {op['machines']} found, {op['told_operating']} of them "
+        f"as operating; bar modes reported as operating {op['modes_told_operating']}"
+    )
     for name, bands in recall_by(results).items():
         print(f"  recall by {name}: " + ", ".join(f"{b} {r:.2f} ({n})" for b, r, n in bands))
     for rule, (real, other) in sorted(s["rules"].items()):

@@ -102,6 +102,7 @@ def test_scoring_pairs_found_modes_with_the_truth():
         damping=scene.dampings[k],
         damping_error=0.1 * scene.dampings[k],
         damping_resolved=True,
+        kind="mode",
     )
     extra = SimpleNamespace(
         frequency=0.47 * scene.fps,
@@ -109,6 +110,7 @@ def test_scoring_pairs_found_modes_with_the_truth():
         damping=0.01,
         damping_error=0.001,
         damping_resolved=True,
+        kind="mode",
     )
     r = score(drawn, [hit, extra])
     counted = sum(t["counted"] for t in r["true"])

@@ -138,8 +138,24 @@ def test_mode_file_round_trip_and_bad_files(tmp_path):
     import OpenEXR
 
     part = OpenEXR.File(str(path), separate_channels=True).parts[0]
-    assert part.header["vfxmodal/format"] == 3 and part.header["vfxmodal/object"] == 2
+    assert part.header["vfxmodal/format"] == 4 and part.header["vfxmodal/object"] == 2
     assert np.array_equal(part.channels["matte"].pixels, (objects == 2).astype(np.float32))
+    # format 4: each part says whether it is a standing mode or an operating shape
+    assert part.header["vfxmodal/kind"] == "mode"
+    running = ModeSet([Mode(3.25, 0.0, shapes[1], False, kind="operating"), Mode(9.5, 0.01, shapes[0])], fps=1000)
+    write_modes(path, running)
+    assert [m.kind for m in read_modes(path).modes] == ["operating", "mode"]
+    # a format-3 file (no kind) reads as modes; a kind nobody knows is refused, naming the part
+    f = OpenEXR.File(str(path), separate_channels=True)
+    for p in f.parts:
+        p.header["vfxmodal/format"] = 3
+        del p.header["vfxmodal/kind"]
+    f.write(str(tmp_path / "old.exr"))
+    assert [m.kind for m in read_modes(tmp_path / "old.exr").modes] == ["mode", "mode"]
+    f.parts[1].header["vfxmodal/kind"] = "wobble"
+    f.write(str(tmp_path / "odd.exr"))
+    with pytest.raises(ModeFileError, match=r"odd.exr: part 1 .*vfxmodal/kind must be one of mode, operating"):
+        read_modes(tmp_path / "odd.exr")
     (tmp_path / "bad.exr").write_bytes(b"nope")
     with pytest.raises(ModeFileError, match="bad.exr"):
         read_modes(tmp_path / "bad.exr")

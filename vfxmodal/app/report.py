@@ -42,7 +42,7 @@ def contact_sheet(analysis: Analysis, rest: np.ndarray | None = None, tile_width
             rgb = cv2.resize(shape_to_rgb(mode.shape[:, :, c], gain), (tile_width, th), interpolation=cv2.INTER_AREA)
             if base is not None:
                 rgb = np.maximum(rgb, (base * 0.25).astype(np.uint8))
-            tiles.append(_label(rgb, f"mode {k}  {mode.frequency:.4g} Hz  {name}", label_h))
+            tiles.append(_label(rgb, f"{_kind(mode)} {k}  {mode.frequency:.4g} Hz  {name}", label_h))
         if base is not None:
             objects = analysis.modeset.objects
             if objects is not None:
@@ -57,10 +57,15 @@ def contact_sheet(analysis: Analysis, rest: np.ndarray | None = None, tile_width
                 shown[~m] = (shown[~m] * 0.35).astype(np.uint8)
                 edge = m & ~cv2.erode(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
                 shown[edge] = (255, 210, 60)
-            damp = f"xi {'<=' if not mode.damping_resolved else ''}{mode.damping:.3g}"
+            damp = f"xi {'<=' if not mode.damping_resolved else ''}{mode.damping:.3g}   MPC {mode.mpc:.2f}"
             tiles.insert(0, _label(shown, f"{what}   {damp}", label_h))
         rows.append(np.hstack(tiles))
     return np.vstack(rows)
+
+
+def _kind(mode) -> str:
+    """How a picture names a mode: ``mode``, or ``operating`` for an operating shape."""
+    return "mode" if mode.kind == "mode" else "operating"
 
 
 def _label(img: np.ndarray, text: str, height: int) -> np.ndarray:
@@ -103,7 +108,7 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
             y = float(curve[min(max(i - 1, 0), len(curve) - 1)])
             ax.plot([mode.frequency], [y], "v", color="#c53030", ms=7)
             ax.annotate(
-                f"{k}: {mode.frequency:.4g} Hz",
+                f"{k}: {mode.frequency:.4g} Hz" + ("" if mode.kind == "mode" else " (operating)"),
                 (mode.frequency, y),
                 textcoords="offset points",
                 xytext=(4, 6),
@@ -125,9 +130,10 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
 
 
 def write_report(analysis: Analysis, folder: str) -> list[str]:
-    """Write ``spectrum.png``, ``spectrum.csv``, ``candidates.csv`` (every candidate peak dropped and
-    why) and ``modes.png`` into ``folder``; returns the paths. With no mode found (``modeset`` None)
-    there is no ``modes.png``: the spectrum and the candidates say what the plate holds."""
+    """Write ``spectrum.png``, ``spectrum.csv``, ``candidates.csv`` (each mode and operating shape
+    found, every candidate peak dropped and why) and ``modes.png`` into ``folder``; returns the paths.
+    With no mode found (``modeset`` None) there is no ``modes.png``: the spectrum and the candidates
+    say what the plate holds."""
     os.makedirs(folder, exist_ok=True)
     spec_png = os.path.join(folder, "spectrum.png")
     spectrum_plot(analysis, spec_png)
@@ -147,7 +153,7 @@ def write_report(analysis: Analysis, folder: str) -> list[str]:
         out = csvlib.writer(f)
         out.writerow(["frequency_hz", "db_over_floor", "verdict"])
         for m in analysis.modeset.modes if analysis.modeset else []:
-            out.writerow([f"{m.frequency:.6g}", f"{m.snr_db:.1f}", "mode"])
+            out.writerow([f"{m.frequency:.6g}", f"{m.snr_db:.1f}", m.kind])
         for freq, db, why in analysis.dropped:
             out.writerow([f"{freq:.6g}", f"{db:.1f}", f"not a mode: {why}"])
     if not analysis.modeset or not analysis.modeset.modes:

@@ -66,6 +66,7 @@ class Candidate:
             "frequencyError": fin(m.frequency_error),
             "dampingError": fin(m.damping_error),
             "mpc": fin(m.mpc),
+            "kind": m.kind,
             "snrDb": fin(m.snr_db),
             "amplitude": math.sqrt(max(float(m.power), 0.0)),
             "requested": self.requested,

@@ -167,6 +167,12 @@ class Mode:
         How far the pixels that move most rise above their noise floor at this frequency, dB.
     frequency_error, damping_error : float
         Standard errors of the modal fit (Hz, and as a damping ratio); NaN when unknown.
+    kind : {"mode", "operating"}
+        A standing mode (its pixels move in phase) or an operating deflection shape: a coherent line
+        whose pixels do not (a running machine, a travelling wave), its shape complex; both render
+        alike.
+    object : int
+        The object it moves: its label in the mode set's ``objects`` (1 when there is one object).
     """
 
     frequency: float
@@ -178,8 +184,8 @@ class Mode:
     snr_db: float = float("nan")
     frequency_error: float = float("nan")
     damping_error: float = float("nan")
-    #: the object it moves: its label in the mode set's ``objects`` (1 when there is one object)
     object: int = 1
+    kind: str = "mode"
 
 
 @dataclass

@@ -23,11 +23,16 @@ the int attribute ``vfxmodal/object`` (its label, 1, 2, ... when a plate holds s
 comp reads one part and has the mode with its object's matte; :func:`read_modes` gives the labels
 back as the mode set's ``objects``.
 
+What a mode is (format 4): the string attribute ``vfxmodal/kind``, ``mode`` (a standing mode: its
+pixels move in phase) or ``operating`` (an operating deflection shape: a coherent line whose pixels
+do not, such as a running machine's or a travelling wave's; its shape is complex and renders as a
+mode's does).
+
 Format version: ``vfxmodal/format`` (int) is :data:`FORMAT`. Files without it are format 1 (before
-the quality figures), format 2 files have no matte; both read unchanged, their unknown figures NaN
-and their objects unknown (``objects`` None); reading any older file and writing it again with
-:func:`write_modes` upgrades it. A file of a newer format is refused with a message to update
-vfxmodal.
+the quality figures), format 2 files have no matte, format 3 files no kind; all read unchanged, their
+unknown figures NaN, their objects unknown (``objects`` None) and every part a ``mode``; reading any
+older file and writing it again with :func:`write_modes` upgrades it. A file of a newer format is
+refused with a message to update vfxmodal.
 """
 
 from __future__ import annotations
@@ -43,8 +48,10 @@ from vfxmodal.io.atomic import atomic_write
 
 CHANNELS = ("x.real", "x.imag", "y.real", "y.imag")
 #: the mode-file format written (1: no format attribute, no quality figures; 2: quality figures;
-#: 3: each mode's object, its matte and label)
-FORMAT = 3
+#: 3: each mode's object, its matte and label; 4: each mode's kind)
+FORMAT = 4
+#: the values of ``vfxmodal/kind``
+KINDS = ("mode", "operating")
 
 
 def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
@@ -71,9 +78,12 @@ def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
             "compression": OpenEXR.ZIP_COMPRESSION,
             "vfxmodal/dampingResolved": int(bool(m.damping_resolved)),
             "vfxmodal/power": float(m.power),
+            "vfxmodal/kind": str(m.kind),
             "vfxmodal/downscale": float(modeset.downscale),
             **{key: float(getattr(m, name)) for key, name in _QUALITY.items() if np.isfinite(getattr(m, name))},
         }
+        if m.kind not in KINDS:
+            raise ModeFileError(f"{path}: mode {i} is of kind {m.kind!r}, expected one of {', '.join(KINDS)}")
         if modeset.roi:
             header["vfxmodal/roi"] = str(modeset.roi)
         if modeset.objects is not None:
@@ -129,6 +139,7 @@ def read_modes(path: str | os.PathLike) -> ModeSet:
                 power=float(hdr.get("vfxmodal/power", 0.0)),
                 **{name: float(hdr[key]) for key, name in _QUALITY.items() if key in hdr},
                 object=int(hdr.get("vfxmodal/object", 1)),
+                kind=str(hdr.get("vfxmodal/kind", "mode")),
             )
         )
         if "matte" in part.channels:
@@ -199,6 +210,8 @@ def _check_header(hdr: dict, where: str) -> None:
         raise ModeFileError(f"{where}: frequency must be a positive number of Hz, got {hdr['frequency']!r}")
     if not (np.isfinite(hdr["damping"]) and hdr["damping"] >= 0):
         raise ModeFileError(f"{where}: damping must be a ratio >= 0, got {hdr['damping']!r}")
+    if hdr.get("vfxmodal/kind", "mode") not in KINDS:
+        raise ModeFileError(f"{where}: vfxmodal/kind must be one of {', '.join(KINDS)}, got {hdr['vfxmodal/kind']!r}")
 
 
 def _fps(hdr: dict, where: str) -> Fraction:
@@ -225,5 +238,6 @@ _PER_MODE = {
     "vfxmodal/roi",
     "vfxmodal/downscale",
     "vfxmodal/object",
+    "vfxmodal/kind",
     *_QUALITY,
 }

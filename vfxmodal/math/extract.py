@@ -29,11 +29,14 @@ from vfxmodal.math.modal_fit import fit_mode, modal_coordinates
 from vfxmodal.math.object_shapes import fit_band, object_shapes
 from vfxmodal.math.peaks import (
     DEFAULT_PROMINENCE_DB,
+    MIN_PIXELS,
+    MIN_REPEAT_MAC,
     MIN_SNR_DB,
     Peak,
     ShapeTest,
     candidate_peaks,
     is_mode,
+    repeat_mac,
     requested_peaks,
     shadow_of,
     shape_test,
@@ -46,6 +49,7 @@ from vfxmodal.math.spectra import (
     detection_spectrum,
     dft_at,
     frequency_axis,
+    halves_at,
     power_spectrum,
 )
 from vfxmodal.progress import Progress
@@ -340,7 +344,9 @@ def select_peaks(
     if freqs:
         chosen = []
         for peak in requested_peaks(bank.frequencies, bank.snr, bank.power, freqs):
-            chosen.append((peak, _shape_test(bank, peak)))
+            test = _shape_test(bank, peak)
+            _classify(bank, peak, test)  # as asked, whatever it is; its kind says what it is
+            chosen.append((peak, test))
     else:
         cands = candidate_peaks(bank.frequencies, bank.snr, bank.power, fmin, fmax, min_prominence_db, min_separation)
         chosen = []
@@ -348,8 +354,7 @@ def select_peaks(
             if len(chosen) == count:
                 break
             test = _shape_test(bank, peak)
-            why = None if is_mode(test) else f"its moving pixels are not in phase (MPC {test.mpc:.2f})"
-            why = why or shadow_of(peak, test, chosen, bank.resolution)
+            why = _classify(bank, peak, test) or shadow_of(peak, test, chosen, bank.resolution, fps=bank.fps)
             if not why:
                 trial = [(p, t) for p, t in chosen] + [(peak, test)]
                 fitted = _fit(bank, [(Peak(p.frequency, p.bin, p.power), t) for p, t in trial])[-1]
@@ -383,6 +388,24 @@ def select_peaks(
         peak.mpc, peak.support = test.mpc, test.support
     _fit(bank, chosen)
     return sorted((p for p, _ in chosen), key=lambda p: p.frequency)
+
+
+def _classify(bank: ModeBank, peak: Peak, test: ShapeTest) -> str | None:
+    """Set a candidate's ``kind`` from its shape: a mode when its moving pixels are in phase, an
+    operating shape when they are not but its shape repeats between the clip's halves (see
+    :mod:`.peaks`); returns why it is neither (noise), or None."""
+    if is_mode(test):
+        peak.kind = "mode"
+        return None
+    if test.pixels >= MIN_PIXELS:
+        peak.repeat_mac = repeat_mac(halves_at(bank.volume, peak.frequency, bank.fps), test)
+        if peak.repeat_mac >= MIN_REPEAT_MAC:
+            peak.kind = "operating"
+            return None
+    return (
+        f"its moving pixels are not in phase (MPC {test.mpc:.2f}) and its shape is not the same in "
+        f"both halves of the clip (MAC {0.0 if np.isnan(peak.repeat_mac) else peak.repeat_mac:.2f})"
+    )
 
 
 #: most damping a mode may have for its resonance's own width to bound its pole (see _pole_tolerance)
@@ -509,10 +532,12 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak], *, refine: bool = True) ->
                 snr_db=_f32(peak.snr_db),
                 frequency_error=_f32(peak.frequency_error),
                 damping_error=_f32(peak.damping_error),
+                kind=peak.kind,
             )
         )
         log.info(
-            "mode %d: %.5g ± %.2g Hz, damping %s%.3g, amplitude %.3g px, %.1f dB over the floor, MPC %.2f",
+            "%s %d: %.5g ± %.2g Hz, damping %s%.3g, amplitude %.3g px, %.1f dB over the floor, MPC %.2f%s",
+            "mode" if peak.kind == "mode" else "operating shape",
             k,
             peak.frequency,
             peak.frequency_error,
@@ -521,6 +546,10 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak], *, refine: bool = True) ->
             np.sqrt(peak.power),
             peak.snr_db,
             peak.mpc,
+            ""
+            if peak.kind == "mode"
+            else f" (not a standing mode: its pixels move out of phase, the same way in both halves of the "
+            f"clip, MAC {peak.repeat_mac:.2f}: a running machine or a travelling wave)",
         )
     bank.timings["shapes"] = time.perf_counter() - t0
     attributes = {
@@ -611,6 +640,7 @@ class Analysis:
                     "power": m.power,
                     "snr_db": _finite(m.snr_db),
                     "mpc": _finite(m.mpc),
+                    "kind": m.kind,
                     "object": m.object,
                 }
                 for m in self.modeset.modes

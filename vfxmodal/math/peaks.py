@@ -8,10 +8,15 @@ Automatic picking works on the localised signal-to-noise spectrum of
 2. **Shape test.** A real mode moves some part of the image coherently: the pixels that rise
    significantly above their own floor at that frequency (``SIGNIFICANT`` × the floor) reach their
    extremes together, so their complex coefficients are collinear (:func:`~vfxmodal.math.shapes.phase_collinearity`
-   ≥ ``MIN_MPC``). Noise, codec flicker and the beating of a lossy encoder's frame types are not.
+   ≥ ``MIN_MPC``). A line whose pixels are not in phase is an **operating shape** when its shape is
+   the same in both halves of the clip (complex MAC ≥ ``MIN_REPEAT_MAC``): a running machine whirls
+   or rocks at its speed, a travelling wave moves along the object; its shape is complex and is
+   reported (``kind="operating"``) and rendered like a mode's. Noise is not in phase and changes
+   from one half of the clip to the other.
 3. **Shadows.** A candidate more than ``DYNAMIC_RANGE_DB`` below the strongest accepted mode, one
    whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or that sits at n× (n = 2–6)
-   a stronger mode's frequency on the same pixels and ≥ 5·(n − 1) dB under it, is that mode seen again
+   a stronger mode's frequency on the same pixels (folded back by the frame rate when n× lies above
+   the Nyquist limit) and ≥ 5·(n − 1) dB under it, is that mode seen again
    (a peak split by random excitation, a harmonic of the flow's non-linearity), not a mode of its own.
 4. **Ranking.** Accepted modes are ranked by power (the mean squared amplitude in the mask), so
    ``count=1`` gives the strongest mode.
@@ -42,6 +47,9 @@ MIN_PIXELS = 8
 MIN_MPC = 0.8
 #: MAC with a stronger accepted mode above which a candidate is that mode again
 SHADOW_MAC = 0.8
+#: complex MAC between a line's shapes over the clip's two halves above which it is the same motion
+#: throughout (the same bound as a mode seen again): an operating shape when its pixels are not in phase
+MIN_REPEAT_MAC = SHADOW_MAC
 #: a candidate this far (dB of mask power) below the strongest accepted mode is not reported: the flow's
 #: non-linearity and a lossy codec's artefacts of a mode's motion sit 30–50 dB below it
 DYNAMIC_RANGE_DB = 40.0
@@ -75,6 +83,11 @@ class Peak:
         Fraction of the mask's pixels that move significantly at this frequency.
     requested : bool
         Whether the user asked for this frequency or range (no tests applied).
+    kind : {"mode", "operating"}
+        A standing mode (its pixels in phase) or an operating shape (a coherent line whose pixels are
+        not: a running machine, a travelling wave; see the module notes).
+    repeat_mac : float
+        Complex MAC of the line's shapes over the clip's two halves (NaN when not measured).
     frequency_error, damping, damping_error, damping_resolved
         The modal fit's results (see :func:`vfxmodal.math.modal_fit.fit_mode`).
     """
@@ -87,6 +100,8 @@ class Peak:
     mpc: float = float("nan")
     support: float = float("nan")
     requested: bool = False
+    kind: str = "mode"
+    repeat_mac: float = float("nan")
     frequency_error: float = float("nan")
     damping: float = float("nan")
     damping_error: float = float("nan")
@@ -257,10 +272,44 @@ def is_mode(test: ShapeTest) -> bool:
     return test.pixels >= MIN_PIXELS and test.mpc >= MIN_MPC
 
 
+def repeat_mac(halves: np.ndarray, test: ShapeTest) -> float:
+    """Complex MAC of a line's shapes over the clip's two halves, on the pixels that move significantly.
+
+    Parameters
+    ----------
+    halves : ndarray of complex, shape (2, 2, N)
+        The line's spectrum at every pixel over the first and over the second half of the clip
+        (:func:`vfxmodal.math.spectra.halves_at`).
+    test : ShapeTest
+        The candidate's shape test (its significant pixels are those with a gain).
+    """
+    sig = test.gain > 0
+    if int(sig.sum()) < MIN_PIXELS:
+        return 0.0
+    a, b = (halves[h][:, sig].astype(np.complex128).reshape(-1) for h in range(2))
+    den = float(np.vdot(a, a).real * np.vdot(b, b).real)
+    return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
+
+
+def folded(frequency: float, fps: float | None) -> float:
+    """Where a frequency appears in a clip sampled at ``fps``: folded into [0, fps/2] (aliasing)."""
+    if not fps:
+        return frequency
+    return abs(frequency - fps * round(frequency / fps))
+
+
 def shadow_of(
-    candidate: Peak, test: ShapeTest, accepted: list[tuple[Peak, ShapeTest]], resolution: float
+    candidate: Peak,
+    test: ShapeTest,
+    accepted: list[tuple[Peak, ShapeTest]],
+    resolution: float,
+    *,
+    fps: float | None = None,
 ) -> str | None:
-    """Why ``candidate`` is a stronger accepted mode seen again, or None when it is a mode of its own."""
+    """Why ``candidate`` is a stronger accepted mode seen again, or None when it is a mode of its own.
+
+    With ``fps``, a harmonic above the Nyquist limit is looked for where it folds back into the clip
+    (a line at 11.3 Hz filmed at 60 fps has its 4th harmonic at 60 − 45.2 = 14.8 Hz)."""
     e = (np.abs(test.weighted) ** 2).sum(axis=0)
     strongest = max((p.power for p, _ in accepted), default=0.0)
     if strongest > 0 and candidate.power < strongest * 10 ** (-DYNAMIC_RANGE_DB / 10):
@@ -273,7 +322,8 @@ def shadow_of(
             continue
         m = mac(test.weighted, other.weighted)
         if m >= SHADOW_MAC:
-            return f"its shape repeats the {peak.frequency:.4g} Hz mode's (MAC {m:.2f})"
+            what = "mode" if peak.kind == "mode" else "operating shape"
+            return f"its shape repeats the {peak.frequency:.4g} Hz {what}'s (MAC {m:.2f})"
         if peak.power < candidate.power:
             continue
         # share of the candidate's energy on the pixels where the stronger mode rises above its noise
@@ -283,9 +333,12 @@ def shadow_of(
             tol = max(1.5 * resolution, 0.01 * n * peak.frequency)
             # a non-linearity's n-th harmonic is weaker the higher n: ≥ 5·(n − 1) dB under its mode
             if (
-                abs(candidate.frequency - n * peak.frequency) <= tol
+                abs(candidate.frequency - folded(n * peak.frequency, fps)) <= tol
                 and overlap >= HARMONIC_OVERLAP
                 and below >= HARMONIC_DB_PER_ORDER * (n - 1)
             ):
-                return f"{n}× the {peak.frequency:.4g} Hz mode on the same pixels (a harmonic)"
+                folds = folded(n * peak.frequency, fps) != n * peak.frequency
+                seen = ", folded back by the frame rate" if folds else ""
+                what = "mode" if peak.kind == "mode" else "operating shape"
+                return f"{n}× the {peak.frequency:.4g} Hz {what} on the same pixels (a harmonic{seen})"
     return None

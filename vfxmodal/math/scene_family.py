@@ -7,7 +7,9 @@ three modes each with fundamentals from three cycles per clip up to 0.45× the f
 pairs 2 % apart on different objects, peak amplitudes from 0.06 to 2.5 px (30 dB), damping
 0.3–3 %, struck, kicked at random or driven by broadband noise, sensor noise, H.264 at CRF 18–30
 (4:2:0), a textured background, analysed with no mask, one mask round all objects, or one mask per
-object; and, now and then, a still scene where nothing moves.
+object; in a fifth of the moving scenes a running machine beside the bars (a block whirling on an
+ellipse at a steady speed: an operating shape, its pixels out of phase); and, now and then, a still
+scene where nothing moves.
 
 :func:`score` compares what :func:`~vfxmodal.math.extract.extract_modes` found with the truth:
 which true modes (of at least :data:`COUNTED_PX` px) were found, which found modes are not modes of
@@ -25,8 +27,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from vfxmodal.math.shapes import mac
-from vfxmodal.math.synthetic import Bar, SyntheticScene, _bar_alpha, coverage, grown, write_video
+from vfxmodal.math.shapes import mac, rotate_to_real
+from vfxmodal.math.synthetic import Bar, Machine, SyntheticScene, _bar_alpha, coverage, grown, write_video
 
 #: true modes whose peak displacement is below this (px) are not counted as missed when not found
 COUNTED_PX = 0.1
@@ -143,17 +145,56 @@ def draw_scene(seed: int, *, fast: bool = False) -> FamilyScene:
     pad = int(rng.integers(0, 13))
     for bar in bars:
         bar.color = tuple(float(c) for c in rng.uniform(0.3, 1.0, 3))
-    scene = SyntheticScene(size[1], size[0], frames, fps, bars, noise, seed, excitation)
+    # now and then a running machine beside the bars, drawn from a stream of its own (the bars'
+    # scenes stay as they were)
+    machines = [] if still else _machines(np.random.default_rng((seed, 11)), size, cover, duration, top)
+    scene = SyntheticScene(size[1], size[0], frames, fps, bars, noise, seed, excitation, machines=machines)
     parts = [
         f"{b.support} {b.angle:.0f}° {b.x1 - b.x0:.0f}×{b.thickness:.0f}px "
         + ("/".join(f"{f:.3g}Hz@{a:.2g}px" for f, _, a in b.modes) or "still")
         for b in bars
+    ] + [
+        f"machine {m.w:.0f}×{m.h:.0f}px {m.frequency:.3g}Hz@{m.amplitude[0]:.2g}/{m.amplitude[1]:.2g}px {m.phase:.0f}°"
+        for m in machines
     ]
     desc = (
         f"{fps:g} fps {frames} frames, {excitation}, CRF {crf}, noise {noise:.3f}, "
         f"masks {masks}{f' +{pad}px' if masks != 'none' else ''}: " + "; ".join(parts)
     )
     return FamilyScene(seed, scene, crf, masks, pad, desc)
+
+
+#: share of the family's moving scenes with a running machine
+MACHINE_SHARE = 0.2
+
+
+def _machines(rng: np.random.Generator, size: tuple[int, int], cover: list, duration: float, top: float) -> list:
+    """A running machine (or none): a textured block 16–48 px on a side clear of the bars, whirling
+    at 3 cycles per clip to 0.45·fps on an ellipse of 0.1–1.5 px, y 40–140° from x (an operating
+    shape: its pixels are not in phase)."""
+    if rng.random() >= MACHINE_SHARE:
+        return []
+    h, w = size
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    for _ in range(200):
+        bw, bh = float(rng.uniform(16, 48)), float(rng.uniform(16, 48))
+        x, y = float(rng.uniform(bw / 2 + 8, w - bw / 2 - 8)), float(rng.uniform(bh / 2 + 8, h - bh / 2 - 8))
+        ax = _log_uniform(rng, 0.1, 1.5)
+        m = Machine(
+            x,
+            y,
+            bw,
+            bh,
+            _log_uniform(rng, 3.0 / duration, top),
+            (ax, ax * float(rng.uniform(0.3, 1.0))) if rng.random() < 0.5 else (ax * float(rng.uniform(0.3, 1.0)), ax),
+            float(rng.uniform(40, 140)) * float(rng.choice([-1, 1])),
+            tuple(float(c) for c in rng.uniform(0.3, 1.0, 3)),
+        )
+        gap = int(rng.integers(2, 16))
+        block = cv2.dilate((m.alpha(xx, yy) > 0).astype(np.uint8), np.ones((2 * gap + 1, 2 * gap + 1), np.uint8)) > 0
+        if not any((block & o).any() for o in cover):
+            return [m]
+    return []
 
 
 def oracle(bank, scene: SyntheticScene) -> list[tuple[float, float, float, bool]]:
@@ -163,20 +204,23 @@ def oracle(bank, scene: SyntheticScene) -> list[tuple[float, float, float, bool]
     from vfxmodal.math.modal_fit import fit_mode, modal_coordinates
     from vfxmodal.math.object_shapes import fit_band
 
-    if not len(scene.frequencies):
+    freqs = np.concatenate([scene.frequencies, scene.operating_frequencies])
+    if not len(freqs):
         return []
     gh, gw = bank.grid
 
     def on_grid(shape: np.ndarray) -> np.ndarray:
-        planes = [np.ascontiguousarray(shape[:, :, c]) for c in (0, 1)]
+        planes = [np.ascontiguousarray(shape[:, :, c], np.float32) for c in (0, 1)]
         return np.concatenate([cv2.resize(p, (gw, gh), interpolation=cv2.INTER_AREA).reshape(-1) for p in planes])
 
-    shapes = np.stack([on_grid(s) for s in scene.shapes])
+    # a machine's coordinate on the real part of its shape (as the analysis reads one: rotated to real)
+    truths = list(scene.shapes) + [rotate_to_real(s).real for s in scene.operating_shapes]
+    shapes = np.stack([on_grid(s) for s in truths])
     weights = np.concatenate([bank.weights, bank.weights]).astype(np.float32)
     q = modal_coordinates(bank.volume, shapes, weights)
     out = []
-    for k, f in enumerate(scene.frequencies):
-        fit = fit_mode(q[:, k], bank.fps, float(f), fit_band(scene.frequencies, k, bank.resolution))
+    for k, f in enumerate(freqs):
+        fit = fit_mode(q[:, k], bank.fps, float(f), fit_band(freqs, k, bank.resolution))
         if fit is None:
             out.append((np.nan, np.nan, np.nan, False))
         else:
@@ -217,14 +261,21 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
     """
     scene = drawn.scene
     duration = scene.frames / scene.fps  # s: a frequency difference times this is in bins
-    cover = np.any(np.stack(coverage(scene)) > 0, axis=0) if scene.bars else np.zeros((scene.height, scene.width), bool)
+    covers = coverage(scene)
+    cover = np.any(np.stack(covers) > 0, axis=0) if covers else np.zeros((scene.height, scene.width), bool)
     near = cv2.dilate(cover.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
     truth = [
-        {"frequency": float(f), "damping": float(z), "amplitude": _peak_amplitude(scene, k), "found": None}
+        {"frequency": float(f), "damping": float(z), "amplitude": _peak_amplitude(scene, k), "kind": "mode"}
         for k, (f, z) in enumerate(zip(scene.frequencies, scene.dampings, strict=True))
+    ] + [
+        # a machine runs at a steady speed: no decay
+        {"frequency": float(m.frequency), "damping": 0.0, "amplitude": float(max(m.amplitude)), "kind": "operating"}
+        for m in scene.machines
     ]
+    true_shapes = list(scene.shapes.astype(np.complex64)) + list(scene.operating_shapes)
     for t in truth:
         t["counted"] = t["amplitude"] >= COUNTED_PX
+        t["found"] = None
     if bank is not None:
         for t, (f, fe, z, res) in zip(truth, oracle(bank, scene), strict=True):
             t.update(oracle_frequency=f, oracle_error=fe, oracle_damping=z, oracle_resolved=res)
@@ -234,11 +285,11 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
         shape = np.asarray(m.shape)
         energy = (np.abs(shape) ** 2).sum(-1)
         off = float(energy[~near].sum() / max(float(energy.sum()), 1e-30))
-        found.append({"frequency": float(m.frequency), "true": None, "off": off, "mac": float("nan")})
+        found.append({"frequency": float(m.frequency), "kind": m.kind, "true": None, "off": off, "mac": float("nan")})
         for k, t in enumerate(truth):
             tol = max(MATCH_FRACTION * t["frequency"], MATCH_BINS / duration)
             if abs(m.frequency - t["frequency"]) <= tol:
-                pairs.append((mac(shape, scene.shapes[k].astype(np.complex64)), i, k))
+                pairs.append((mac(shape, true_shapes[k]), i, k))
     for mac_ik, i, k in sorted(pairs, reverse=True):
         if found[i]["true"] is None and truth[k]["found"] is None:
             found[i]["true"], truth[k]["found"] = k, i
@@ -273,7 +324,7 @@ def score(drawn: FamilyScene, modes: list, bank=None, dropped: list | None = Non
         "fps": scene.fps,
         "frames": scene.frames,
         "crf": drawn.crf,
-        "still": not len(scene.frequencies),
+        "still": not len(truth),
         "true": truth,
         "found": found,
         "dropped": drops,
@@ -312,6 +363,12 @@ def summarise(results: list[dict]) -> dict:
     macs = np.array([f["mac"] for f in matched]) if matched else np.array([np.nan])
     off = np.array([f["off"] for r in results for f in r["found"]]) if fp + tp else np.array([np.nan])
     contains = [f["damping_contains"] for f in matched]
+    # the machines' operating shapes: how many were found, and how many of those were told operating
+    machines = [(t, r["found"][t["found"]] if t["found"] is not None else None) for r in results for t in r["true"]]
+    machines = [(t, f) for t, f in machines if t["kind"] == "operating" and t["counted"]]
+    told = [f["kind"] == "operating" for t, f in machines if f is not None]
+    # modes of bars reported as operating shapes
+    misnamed = sum(1 for f in matched if f.get("kind") == "operating") - sum(told)
     rules: dict = {}
     for r in results:
         for d in r.get("dropped", []):
@@ -330,6 +387,12 @@ def summarise(results: list[dict]) -> dict:
         "off_object": (float(np.median(off)), float(np.percentile(off, 90))),
         "damping_contained": float(np.mean(contains)) if contains else float("nan"),
         "still_modes": sum(len(r["found"]) for r in results if r["still"]),
+        "operating": {
+            "machines": len(machines),
+            "found": len(told),
+            "told_operating": sum(told),
+            "modes_told_operating": misnamed,
+        },
     }
 
 

@@ -136,6 +136,35 @@ def dft_at(volume, freqs: np.ndarray, fps: float) -> np.ndarray:
     return phi.astype(np.complex64).reshape(k, *volume.shape[1:])
 
 
+def halves_at(volume, freq: float, fps: float) -> np.ndarray:
+    """Spectra of every series at ``freq`` over the clip's first and second halves, each windowed as a
+    clip of its own (mean removed), in one pass over the frames.
+
+    Returns
+    -------
+    ndarray of complex64, shape (2, ...)
+        The trailing shape of ``volume``: the first half's spectrum, then the second's.
+    """
+    t = volume.shape[0]
+    half = t // 2
+    per = int(np.prod(volume.shape[1:]))
+    sums = np.zeros((2, per), np.complex128)
+    means = np.zeros((2, per), np.float64)
+    rows = [dft_matrix(np.array([freq]), half, fps)[0], dft_matrix(np.array([freq]), t - half, fps)[0]]
+    for start, block in frame_blocks(volume):
+        for h, (a, b) in enumerate(((0, half), (half, t))):
+            lo, hi = max(a, start), min(b, start + len(block))
+            if lo >= hi:
+                continue
+            part = block[lo - start : hi - start]
+            e = rows[h][lo - a : hi - a]
+            sums[h] += e.real.astype(np.float32) @ part + 1j * (e.imag.astype(np.float32) @ part)
+            means[h] += part.sum(axis=0, dtype=np.float64)
+    for h, n in enumerate((half, t - half)):
+        sums[h] -= rows[h].sum() * means[h] / n
+    return sums.astype(np.complex64).reshape(2, *volume.shape[1:])
+
+
 #: multitaper settings of the detection spectrum: time-half-bandwidth NW (bins) and taper count
 TAPER_NW = 2.0
 TAPER_COUNT = 3

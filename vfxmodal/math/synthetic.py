@@ -118,6 +118,28 @@ class Bar:
 
 
 @dataclass
+class Machine:
+    """A rigid block running at a steady speed, in pixels: centre (x, y), size w × h. Its unbalance
+    drives it round an ellipse, x = ax·cos(2πft + θ), y = ay·cos(2πft + θ + phase): an operating
+    deflection shape (φ = (ax, ay·e^{i·phase}) on the block) whose pixels are not in phase unless
+    ``phase`` is 0 or 180°. θ is drawn from the scene's seed."""
+
+    x: float
+    y: float
+    w: float
+    h: float
+    frequency: float
+    amplitude: tuple[float, float]  # (ax, ay) px
+    phase: float = 90.0  # degrees by which y leads x
+    color: tuple[float, float, float] = (0.45, 0.60, 0.85)
+
+    def alpha(self, xx: np.ndarray, yy: np.ndarray) -> np.ndarray:
+        """Anti-aliased coverage at rest (1 inside, a ~1 px ramp at its edge)."""
+        ax = np.clip(self.w / 2 + 0.5 - np.abs(xx - self.x), 0, 1)
+        return ax * np.clip(self.h / 2 + 0.5 - np.abs(yy - self.y), 0, 1)
+
+
+@dataclass
 class SyntheticScene:
     """A rendered-on-demand synthetic plate and its ground truth.
 
@@ -136,7 +158,11 @@ class SyntheticScene:
     q : ndarray, shape (frames, K)
         Modal coordinates of each frame (q[0] = 0: frame 0 is the rest state).
     mask : ndarray of float32, shape (H, W)
-        1 on the bars at rest, 0 elsewhere.
+        1 on the bars (and machines) at rest, 0 elsewhere.
+    machines : list of Machine
+        Running machines, drawn over the bars; their truth is ``operating_frequencies`` (M,) and
+        ``operating_shapes`` (M, H, W, 2) complex64: each moves as Re(φ·e^{2πift}) on its block
+        (frame 0 is not at rest).
     """
 
     width: int
@@ -151,6 +177,7 @@ class SyntheticScene:
     trunk: tuple[float, float] | None = None
     #: a textured disk moving up and down: (x, y, amplitude px, frequency Hz, radius px)
     hand: tuple[float, float, float, float, float] | None = None
+    machines: list[Machine] = field(default_factory=list)
     frequencies: np.ndarray = field(init=False)
     dampings: np.ndarray = field(init=False)
     shapes: np.ndarray = field(init=False)
@@ -206,10 +233,31 @@ class SyntheticScene:
         # the warp reads each bar's motion beyond its edge too (where its pixels move to)
         smooth = np.stack(shapes) if shapes else self.shapes
         self._fields = [smooth[self.owner == bi] for bi in range(len(self.bars))]
+        self._machine_layers = []
+        self.operating_frequencies = np.array([m.frequency for m in self.machines])
+        self.operating_shapes = np.zeros((len(self.machines), h, w, 2), np.complex64)
+        # machines from a stream of their own: scenes without one are as they always were
+        mrng = np.random.default_rng((self.seed, 7))
+        for i, m in enumerate(self.machines):
+            alpha = m.alpha(xx, yy).astype(np.float32)
+            tex = ndi.spline_filter(0.5 + 0.2 * band_limited_texture((h, w), mrng), order=3)
+            theta = float(mrng.uniform(0, 2 * np.pi))
+            phi = np.array([m.amplitude[0], m.amplitude[1] * np.exp(1j * np.deg2rad(m.phase))]) * np.exp(1j * theta)
+            self.operating_shapes[i] = (alpha > 0)[:, :, None] * phi[None, None, :].astype(np.complex64)
+            self._machine_layers.append((tex, alpha, np.array(m.color, np.float32), phi))
+            self.mask = np.maximum(self.mask, (alpha > 0.5).astype(np.float32))
+
+    def machine_offset(self, i: int, t: int) -> np.ndarray:
+        """Displacement (x, y) of machine ``i`` at frame t, px."""
+        phi = self._machine_layers[i][3]
+        return np.real(phi * np.exp(2j * np.pi * self.machines[i].frequency * t / self.fps))
 
     def displacement(self, t: int) -> np.ndarray:
         """True displacement (2, H, W) at frame t on the bars (rest coordinates), zero elsewhere."""
         d = np.tensordot(self.q[t], self.shapes, axes=1)
+        for i in range(len(self.machines)):
+            on = np.abs(self.operating_shapes[i]).sum(-1) > 0
+            d = d + on[:, :, None] * self.machine_offset(i, t)[None, None, :]
         return np.ascontiguousarray(d.transpose(2, 0, 1), np.float32)
 
     def render(self, t: int, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -235,6 +283,17 @@ class SyntheticScene:
                 X, Y = xx - dx, yy - dy
             tex = ndi.map_coordinates(coef, [Y, X], order=3, prefilter=False, mode="mirror")
             a = ndi.map_coordinates(alpha, [Y, X], order=1, mode="constant")
+            region = img[r0:r1, c0:c1]
+            img[r0:r1, c0:c1] = a[:, :, None] * (tex[:, :, None] * color) + (1 - a[:, :, None]) * region
+        for i, (coef, alpha, color, _) in enumerate(self._machine_layers):
+            dx, dy = self.machine_offset(i, t)
+            m = self.machines[i]
+            pad = int(np.ceil(max(abs(dx), abs(dy)) + 3))
+            r0, r1 = max(0, int(m.y - m.h / 2) - pad), min(h, int(np.ceil(m.y + m.h / 2)) + pad + 1)
+            c0, c1 = max(0, int(m.x - m.w / 2) - pad), min(w, int(np.ceil(m.x + m.w / 2)) + pad + 1)
+            yy, xx = np.mgrid[r0:r1, c0:c1].astype(np.float64)
+            tex = ndi.map_coordinates(coef, [yy - dy, xx - dx], order=3, prefilter=False, mode="mirror")
+            a = ndi.map_coordinates(alpha, [yy - dy, xx - dx], order=1, mode="constant")
             region = img[r0:r1, c0:c1]
             img[r0:r1, c0:c1] = a[:, :, None] * (tex[:, :, None] * color) + (1 - a[:, :, None]) * region
         if self.hand is not None:
@@ -472,8 +531,9 @@ def grown(cover: np.ndarray, pad: int) -> np.ndarray:
 
 
 def coverage(scene: SyntheticScene) -> list[np.ndarray]:
-    """Each bar's coverage at rest, float32 (H, W) in [0, 1] (1 inside, a ~1 px ramp at its edge)."""
-    return [alpha for _, alpha, _ in scene._layers]
+    """Each object's coverage at rest, float32 (H, W) in [0, 1] (1 inside, a ~1 px ramp at its edge):
+    the bars, then the machines."""
+    return [alpha for _, alpha, _ in scene._layers] + [alpha for _, alpha, _, _ in scene._machine_layers]
 
 
 def ambient_two_bar_scene(frames: int = 600, fps: float = 60.0, seed: int = 22) -> SyntheticScene:
@@ -519,3 +579,13 @@ def close_pair_scene(frames: int = 900, fps: float = 60.0, seed: int = 4, apart:
         Bar(0.08 * w, 0.9 * w, 0.72 * h, 0.13 * h, [(2.0 * (1 + apart), 0.008, 1.0)], color=(0.5, 0.9, 0.45)),
     ]
     return SyntheticScene(w, h, frames, fps, beams, 0.004, seed, "kicks")
+
+
+def machine_scene(frames: int = 360, fps: float = 60.0, seed: int = 5) -> SyntheticScene:
+    """A cantilever kicked at random (2.7 Hz, 1 px at the tip) beside a running machine: a 44×36 px
+    block whirling at 11.3 Hz on an ellipse of 0.6 × 0.45 px, y 90° behind x (its pixels out of
+    phase: an operating shape, as a compressor's), 6 s at 60 fps."""
+    w, h = 320, 200
+    beam = Bar(0.06 * w, 0.55 * w, 0.3 * h, 0.1 * h, [(2.7, 0.01, 1.0)])
+    machine = Machine(0.78 * w, 0.68 * h, 44, 36, 11.3, (0.6, 0.45), -90.0, color=(0.9, 0.5, 0.3))
+    return SyntheticScene(w, h, frames, fps, [beam], 0.004, seed, "kicks", machines=[machine])

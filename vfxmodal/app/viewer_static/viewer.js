@@ -213,7 +213,7 @@ function drawShape(id) {
   const img = new ImageData(shapeImage(id), V.W, V.H);
   g.putImageData(img, 0, 0);
   const m = V.modes.get(id).rec;
-  $("preview-line").textContent = `${m.frequency.toFixed(4)} Hz (${m.requested})  object ${m.object}  ξ ${fmtDamping(m)}  MPC ${fmt(m.mpc, 3)}  ${fmt(m.snrDb, 1)} dB over the floor` +
+  $("preview-line").textContent = `${m.frequency.toFixed(4)} Hz (${m.requested}${m.kind === "operating" ? ", an operating shape: its pixels move out of phase" : ""})  object ${m.object}  ξ ${fmtDamping(m)}  MPC ${fmt(m.mpc, 3)}  ${fmt(m.snrDb, 1)} dB over the floor` +
     (V.selected.includes(id) ? "  · selected" : twin(id) !== undefined ? "  · the selected mode's peak" : "  · press a or click + to add");
 }
 
@@ -237,7 +237,7 @@ function renderTable() {
     const tr = document.createElement("tr");
     tr.dataset.id = id;
     if (id === V.preview) tr.className = "preview";
-    tr.innerHTML = `<td>${sel ? "●" : "○"}</td><td>${m.frequency.toFixed(4)} Hz${m.frequencyError ? ` ± ${m.frequencyError.toPrecision(2)}` : ""}</td>` +
+    tr.innerHTML = `<td>${sel ? "●" : "○"}</td><td>${m.frequency.toFixed(4)} Hz${m.frequencyError ? ` ± ${m.frequencyError.toPrecision(2)}` : ""}${m.kind === "operating" ? " <em>operating</em>" : ""}</td>` +
       `<td>${fmtDamping(m)}</td><td>${fmt(m.mpc, 3)}</td><td>${fmt(m.snrDb, 1)} dB</td><td>${m.amplitude.toPrecision(3)} px</td><td>${m.object}</td>` +
       `<td><button class="${sel ? "remove" : "add"}">${sel ? "×" : "+"}</button></td>`;
     tr.addEventListener("click", (e) => {

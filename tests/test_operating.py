@@ -1,0 +1,117 @@
+"""Operating shapes: a coherent line whose pixels do not move in phase (a running machine, a travelling
+wave) is reported as ``kind: operating``, with its complex shape, beside the standing modes.
+
+Ground truth: a synthetic cantilever kicked at random beside a block whirling on an ellipse (y 90°
+behind x) at 11.3 Hz, H.264 at CRF 23; and the real compressor beside a 32 Hz fork (1000 fps).
+"""
+
+import csv
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from vfxmodal import Plate, extract_modes
+from vfxmodal.app.cli import main
+from vfxmodal.io.modefile import read_modes
+from vfxmodal.math.peaks import MIN_REPEAT_MAC, ShapeTest, folded, repeat_mac
+from vfxmodal.math.shapes import mac
+from vfxmodal.math.spectra import halves_at, window
+from vfxmodal.math.synthetic import coverage, grown, machine_scene, write_video
+
+
+def test_halves_at_is_each_halfs_own_windowed_spectrum():
+    rng = np.random.default_rng(3)
+    vol = rng.standard_normal((101, 2, 7)).astype(np.float32)
+    got = halves_at(vol, 7.3, 50.0)
+    for h, (a, b) in enumerate(((0, 50), (50, 101))):
+        seg = vol[a:b].astype(np.float64)
+        seg = seg - seg.mean(axis=0)
+        win = window(b - a)
+        e = 2 / win.sum() * win * np.exp(-2j * np.pi * 7.3 * np.arange(b - a) / 50.0)
+        np.testing.assert_allclose(got[h], np.einsum("t,tcn->cn", e, seg), rtol=2e-4, atol=2e-5)
+
+
+def test_a_steady_whirl_repeats_between_halves_and_noise_does_not():
+    """The repeat test on its own: a line of fixed complex shape over the two halves gives MAC 1;
+    independent noise in each half gives what chance gives over 200 coefficients (measured 0.01)."""
+    rng = np.random.default_rng(4)
+    shape = rng.standard_normal((2, 100)) + 1j * rng.standard_normal((2, 100))
+    test = ShapeTest(0.1, 1.0, 100, np.ones(100, np.float32), shape.astype(np.complex64))
+    line = np.stack([shape, 0.7 * np.exp(0.4j) * shape])  # the second half weaker, another phase
+    assert repeat_mac(line, test) == pytest.approx(1.0, abs=1e-9)
+    noise = rng.standard_normal((2, 2, 100)) + 1j * rng.standard_normal((2, 2, 100))
+    assert repeat_mac(noise, test) < 0.1 < MIN_REPEAT_MAC
+    assert folded(45.2, 60.0) == pytest.approx(14.8) and folded(11.3, 60.0) == 11.3 and folded(56.5, 60.0) == 3.5
+
+
+@pytest.fixture(scope="module")
+def machine(tmp_path_factory):
+    scene = machine_scene()
+    folder = tmp_path_factory.mktemp("machine")
+    mask = np.max(np.stack([grown(c, 6) for c in coverage(scene)]), axis=0)
+    cv2.imwrite(str(folder / "mask.png"), (mask * 255).astype(np.uint8))
+    return scene, write_video(folder / "machine.mp4", scene, "h264-crf23"), folder
+
+
+def test_a_running_machine_is_an_operating_shape_beside_the_beams_mode(machine, capsys):
+    """As a user runs it (a mask round both objects, default settings): the beam's mode and the
+    machine's operating shape, nothing else; the machine's harmonics, folded back by the frame rate,
+    are named as such. Measured: 11.2997 Hz (−0.003 %), MPC 0.05, MAC 0.936 with the truth, 97.8 % of
+    its energy on the block, y 90.1° behind x, |x|/|y| 1.316 (truth 1.333); the beam 2.684 Hz
+    (kicked fundamentals read low, issue 20), MAC 0.956."""
+    scene, video, folder = machine
+    out, report = folder / "modes.exr", folder / "report"
+    code = main(
+        ["modes", video, "--fps", "60", "--mask", str(folder / "mask.png"), "-o", str(out), "--json"]
+        + ["--report", str(report)]
+    )
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    summary = json.loads(captured.out)
+    assert [m["kind"] for m in summary["modes"]] == ["mode", "operating"]
+    modes = read_modes(out).modes
+    beam, running = modes
+    assert [beam.kind, running.kind] == ["mode", "operating"]  # the mode file says so too
+    assert abs(beam.frequency - 2.7) / 2.7 < 0.01 and mac(beam.shape, scene.shapes[0].astype(np.complex64)) >= 0.94
+    assert abs(running.frequency - 11.3) / 11.3 < 0.0005 and running.mpc < 0.2
+    truth = scene.operating_shapes[0]
+    assert mac(running.shape, truth) >= 0.91
+    e = (np.abs(running.shape) ** 2).sum(-1)
+    block = coverage(scene)[1] > 0
+    assert e[block].sum() / e.sum() >= 0.96
+    inside = running.shape[coverage(scene)[1] > 0.99]
+    inside = inside[np.abs(inside).sum(-1) > 0]
+    lag = np.degrees(np.median(np.angle(inside[:, 1] * np.conj(inside[:, 0]))))
+    assert abs(lag - scene.machines[0].phase) < 5, lag
+    ratio = np.median(np.abs(inside[:, 0])) / np.median(np.abs(inside[:, 1]))
+    assert abs(ratio - 0.6 / 0.45) < 0.05, ratio
+    assert "operating shape 1: 11.3" in captured.err and "a running machine or a travelling wave" in captured.err
+    assert "(a harmonic, folded back by the frame rate)" in captured.err
+    with open(report / "candidates.csv") as f:
+        verdicts = {row["verdict"] for row in csv.DictReader(f)}
+    assert {"mode", "operating"} <= verdicts
+
+
+def test_an_operating_shape_asked_for_by_frequency_says_so(machine):
+    """--freqs takes what is asked without tests, and still says what it is."""
+    scene, video, _ = machine
+    modes = extract_modes(Plate(video, fps=scene.fps), freqs=[2.7, 11.3]).modeset.modes
+    assert [m.kind for m in modes] == ["mode", "operating"]
+
+
+def test_the_compressor_beside_the_fork_is_an_operating_shape(real_dir):
+    """Default settings on the real compressor with its control fork (1000 fps, the whole clip at half
+    size): the fork a standing mode on its tines, the compressor's 33.86 Hz line (41 dB over the floor,
+    dropped as 'not in phase' before) an operating shape on the machine. Measured at half size:
+    31.979 Hz, 100 % of its energy on the fork's strip; 33.864 Hz, MPC 0.29, 94 % right of the fork."""
+    plate = Plate(real_dir / "compressor_with_fork_1000fps.mp4", fps=1000, downscale=2)
+    modes = extract_modes(plate).modeset.modes
+    fork = min(modes, key=lambda m: abs(m.frequency - 31.97))
+    running = min(modes, key=lambda m: abs(m.frequency - 33.86))
+    assert abs(fork.frequency - 31.97) / 31.97 < 0.003 and fork.kind == "mode"
+    assert abs(running.frequency - 33.86) / 33.86 < 0.001 and running.kind == "operating"
+    for m, cols, share in ((fork, np.s_[:, 30:88], 0.99), (running, np.s_[:, 100:], 0.9)):
+        e = (np.abs(m.shape) ** 2).sum(-1)
+        assert e[cols].sum() / e.sum() >= share, (m.frequency, e[cols].sum() / e.sum())
