@@ -115,3 +115,32 @@ def test_the_compressor_beside_the_fork_is_an_operating_shape(real_dir):
     for m, cols, share in ((fork, np.s_[:, 30:88], 0.99), (running, np.s_[:, 100:], 0.9)):
         e = (np.abs(m.shape) ** 2).sum(-1)
         assert e[cols].sum() / e.sum() >= share, (m.frequency, e[cols].sum() / e.sum())
+
+
+def test_a_lines_harmonic_folded_back_and_its_alternate_frame_beat_are_that_line_seen_again():
+    """On the same pixels and well under it: a harmonic above Nyquist where it folds back, and the
+    copy at fps/2 − f that a lossy encoder's alternate frames put there; a line elsewhere, or as
+    strong, is its own."""
+    from vfxmodal.math.peaks import Peak, shadow_of
+
+    gain = np.ones(50, np.float32)
+    line_shape = np.zeros((2, 50), np.complex64)
+    line_shape[0, :25] = 1.0
+    other = np.zeros((2, 50), np.complex64)
+    other[1, :25] = 1j * np.linspace(1, 2, 25)  # another shape (MAC 0), on the same pixels
+
+    def test(shape):
+        return ShapeTest(0.1, 1.0, 25, gain * (np.abs(shape).sum(0) > 0), shape)
+
+    line = (Peak(11.3, 0, 1.0, kind="operating"), test(line_shape))
+    res = 60.0 / 360
+    for f, why in (
+        (14.8, "4× the 11.3 Hz operating shape on the same pixels (a harmonic, folded back"),
+        (18.7, "beating with the encoder's alternate frames (fps/2 − 11.3 Hz"),
+    ):
+        assert why in shadow_of(Peak(f, 0, 1e-3), test(other), [line], res, fps=60.0)
+        assert shadow_of(Peak(f, 0, 0.5), test(other), [line], res, fps=60.0) is None  # 3 dB under: its own
+    elsewhere = np.zeros((2, 50), np.complex64)
+    elsewhere[1, 25:] = 1.0
+    assert shadow_of(Peak(18.7, 0, 1e-3), test(elsewhere), [line], res, fps=60.0) is None
+    assert shadow_of(Peak(14.8, 0, 1e-3), test(other), [line], res) is None  # no frame rate: no folding

@@ -16,7 +16,9 @@ Automatic picking works on the localised signal-to-noise spectrum of
 3. **Shadows.** A candidate more than ``DYNAMIC_RANGE_DB`` below the strongest accepted mode, one
    whose shape repeats a stronger accepted mode's (MAC ≥ ``SHADOW_MAC``), or that sits at n× (n = 2–6)
    a stronger mode's frequency on the same pixels (folded back by the frame rate when n× lies above
-   the Nyquist limit) and ≥ 5·(n − 1) dB under it, is that mode seen again
+   the Nyquist limit) and ≥ 5·(n − 1) dB under it, or at fps/2 − f on its pixels and ≥ 10 dB under
+   it (a lossy encoder codes alternate frames differently, which modulates the motion it keeps at
+   fps/2), is that mode seen again
    (a peak split by random excitation, a harmonic of the flow's non-linearity), not a mode of its own.
 4. **Ranking.** Accepted modes are ranked by power (the mean squared amplitude in the mask), so
    ``count=1`` gives the strongest mode.
@@ -56,6 +58,9 @@ DYNAMIC_RANGE_DB = 40.0
 #: share of a candidate's energy on a stronger mode's pixels above which, at a multiple of that mode's
 #: frequency, it is its harmonic
 HARMONIC_OVERLAP = 0.5
+#: dB by which a line's copy at fps/2 − f (a lossy encoder's alternate frames beating with it) lies
+#: under the line at least (the 3rd harmonic's margin)
+CADENCE_DB = 10.0
 #: dB per order by which a harmonic lies under its mode at least (2×: 5 dB, 3×: 10 dB, ... 6×: 25 dB), so
 #: that a real mode near an integer multiple and not much weaker (a bar's 10.8 Hz beside 5 × 2.18) stays
 HARMONIC_DB_PER_ORDER = 5.0
@@ -341,4 +346,17 @@ def shadow_of(
                 seen = ", folded back by the frame rate" if folds else ""
                 what = "mode" if peak.kind == "mode" else "operating shape"
                 return f"{n}× the {peak.frequency:.4g} Hz {what} on the same pixels (a harmonic{seen})"
+        # a lossy encoder codes alternate frames differently (P and B frames): the motion it keeps is
+        # modulated at fps/2, which puts a weaker copy of a line at fps/2 − f on its pixels
+        beat = fps / 2 - peak.frequency if fps else -1.0
+        if (
+            abs(candidate.frequency - beat) <= max(1.5 * resolution, 0.01 * peak.frequency)
+            and overlap >= HARMONIC_OVERLAP
+            and below >= CADENCE_DB
+        ):
+            what = "mode" if peak.kind == "mode" else "operating shape"
+            return (
+                f"the {peak.frequency:.4g} Hz {what} beating with the encoder's alternate frames "
+                f"(fps/2 − {peak.frequency:.4g} Hz, on the same pixels)"
+            )
     return None
