@@ -218,3 +218,21 @@ def test_the_readmes_blocks_run_as_written_in_order(real_dir, tmp_path, fork_cac
     assert (work / "renders" / "fork_pluck.mp4").stat().st_size > 10_000 and (
         work / "renders" / "fork_motion.png"
     ).exists()
+
+
+def test_the_cranes_slow_sway_is_pointed_to_not_passed_over_in_silence(real_dir, tmp_path, capsys):
+    """A crane swaying at about 0.2 Hz for two cycles (24 fps, 215 frames, bins of 0.112 Hz): too few
+    cycles to tell from drift, so no mode, but the error and the report say where the motion is and
+    how to take it, and taking it so gives 0.246 ± 0.032 Hz (PBMM's band for it: 0.2–0.25 Hz)."""
+    from vfxmodal.app.cli import main
+
+    crane = str(real_dir / "crane_crop.mp4")
+    report = tmp_path / "report"
+    code = main(["modes", crane, "--fps", "24", "-o", str(tmp_path / "m.exr"), "--report", str(report)])
+    err = capsys.readouterr().err
+    assert code == 2
+    hint = "slow motion under 3 cycles in the clip (below 0.335 Hz) rises 13.2 dB over the floor"
+    assert hint in [line for line in err.splitlines() if "error:" in line][0]
+    assert "--freqs 0.0558-0.335" in err and hint in (report / "candidates.csv").read_text()
+    (mode,) = extract_modes(Plate(crane, fps=24), freqs=[(0.0558, 0.335)]).modeset.modes
+    assert 0.204 - 0.112 < mode.frequency < 0.25 + 0.112 and mode.frequency_error < 0.05

@@ -349,6 +349,11 @@ def select_peaks(
             chosen.append((peak, test))
     else:
         cands = candidate_peaks(bank.frequencies, bank.snr, bank.power, fmin, fmax, min_prominence_db, min_separation)
+        slow = _slow_motion(bank, fmin)
+        if slow:
+            log.info("not a mode: %.3g Hz (%.1f dB over the floor): %s", *slow)
+            if dropped is not None:
+                dropped.append(slow)
         chosen = []
         for peak in cands:
             if len(chosen) == count:
@@ -383,11 +388,35 @@ def select_peaks(
                 f"no mode found between {fmin or 0:g} and {fmax if fmax is not None else nyq:g} Hz: no spectral "
                 f"peak rises {MIN_SNR_DB:g} dB above the noise floor with pixels moving in phase; check the "
                 "capture rate (--fps, or the read node's fps), widen the band, or give frequencies (--freqs)"
+                + (f"; {slow[2]}" if slow else "")
             )
     for peak, test in chosen:
         peak.mpc, peak.support = test.mpc, test.support
     _fit(bank, chosen)
     return sorted((p for p, _ in chosen), key=lambda p: p.frequency)
+
+
+def _slow_motion(bank: ModeBank, fmin: float | None) -> tuple[float, float, str] | None:
+    """Motion under three cycles per clip that rises over the floor, as a dropped candidate
+    (frequency Hz, dB over the floor, why), or None.
+
+    The bins nearest DC are never searched (drift lives there; :func:`~vfxmodal.math.peaks.band_bins`),
+    so a crane swaying at 0.2 Hz for two cycles of a 9 s clip was "no mode found" with nothing said.
+    Too few cycles tell no mode from drift, but the user is told where it is and how to take it."""
+    df = bank.resolution
+    if fmin is not None and fmin >= 3 * df:
+        return None
+    db = 10 * np.log10(np.maximum(bank.snr[1:3], 1e-30))
+    if not db.size or float(db.max()) < MIN_SNR_DB:
+        return None
+    k = 1 + int(np.argmax(db))
+    return (
+        float(bank.frequencies[k]),
+        float(db.max()),
+        f"slow motion under 3 cycles in the clip (below {3 * df:.3g} Hz) rises {float(db.max()):.1f} dB over "
+        f"the floor: too few cycles to tell a mode from drift; to take it as one, give --freqs "
+        f"{0.5 * df:.3g}-{3 * df:.3g} (a longer clip resolves it)",
+    )
 
 
 def _classify(bank: ModeBank, peak: Peak, test: ShapeTest) -> str | None:
