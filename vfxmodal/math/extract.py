@@ -523,7 +523,10 @@ def extract_shapes(bank: ModeBank, peaks: list[Peak], *, refine: bool = True) ->
     for k, peak in enumerate(peaks):
         floor = bank.noise_floor(peak.frequency)
         ratio = (np.abs(phi[k]) ** 2).sum(axis=0) / np.maximum(floor, 1e-30)
-        gained = phi[k] * wiener_gain(ratio)
+        # only pixels the bank weighs (in the mask, with confidence) carry a shape: a weak mode's
+        # gain rising only outside the mask gave a shape the modal filter reads as zero, its
+        # coordinate zero and its shape lost (a beam's third mode in a wide mask)
+        gained = phi[k] * (wiener_gain(ratio) * (bank.weights > 0))
         coarse.append(gained if np.any(gained) else phi[k])  # a weak mode's coordinate from its plain spectrum
     found = _object_shapes(bank, freqs, coarse) if refine else None
     support = bank.mask if found is None or not found.matte.any() else found.matte.astype(np.float32)
