@@ -314,7 +314,8 @@ def shadow_of(
     """Why ``candidate`` is a stronger accepted mode seen again, or None when it is a mode of its own.
 
     With ``fps``, a harmonic above the Nyquist limit is looked for where it folds back into the clip
-    (a line at 11.3 Hz filmed at 60 fps has its 4th harmonic at 60 − 45.2 = 14.8 Hz)."""
+    (a line at 11.3 Hz filmed at 60 fps has its 4th harmonic at 60 − 45.2 = 14.8 Hz), and a copy of a
+    line at fps/2 − f is the encoder's alternate frames beating with it (see the module notes)."""
     e = (np.abs(test.weighted) ** 2).sum(axis=0)
     strongest = max((p.power for p, _ in accepted), default=0.0)
     if strongest > 0 and candidate.power < strongest * 10 ** (-DYNAMIC_RANGE_DB / 10):
