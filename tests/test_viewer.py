@@ -133,6 +133,8 @@ def test_clicking_the_spectrum_shows_the_mode_files_shape(page, viewer):
     page.wait_for_function(f"{_PREVIEW} && {_PREVIEW}.rec.requested.endsWith('Hz')")
     rec = page.evaluate(f"{_PREVIEW}.rec")
     assert abs(rec["frequency"] - 6.5) < 0.05
+    # a standing mode: the page does not call it an operating shape
+    assert rec["kind"] == "mode" and "operating" not in page.inner_text("#preview-line")
     shown = page.evaluate(
         "(() => { const c = document.getElementById('shape'), g = c.getContext('2d');"
         " return Array.from(g.getImageData(0, 0, c.width, c.height).data); })()"

@@ -84,6 +84,7 @@ def test_a_click_reads_the_shape_at_that_frequency(plate_session):
     s = plate_session
     c = s.shape_at(6.45)  # within 1 % of the 6.5 Hz mode
     assert abs(c.mode.frequency - 6.5) < 0.02 and c.mode.mpc > 0.99
+    assert c.record()["kind"] == "mode"
     band = s.shape_at(band=(9.0, 13.0))
     assert abs(band.mode.frequency - 11.0) < 0.02
     field = np.frombuffer(s.field(c.id), np.float16).reshape(270, 480, 4)

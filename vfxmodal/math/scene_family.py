@@ -86,13 +86,16 @@ def _place(rng, size, support, others) -> Bar | None:
         if ends[:, 1].min() < margin or ends[:, 1].max() > h - margin:
             continue
         bar = Bar(x0, x0 + length, y0, thick, [], angle=angle, support=support)
-        cover = _bar_alpha(xx, yy, bar) > 0
-        gap = int(rng.integers(2, 16))
-        grown = cv2.dilate(cover.astype(np.uint8), np.ones((2 * gap + 1, 2 * gap + 1), np.uint8)) > 0
-        if any((grown & o).any() for o in others):
-            continue
-        return bar
+        if _clear(rng, _bar_alpha(xx, yy, bar) > 0, others):
+            return bar
     return None
+
+
+def _clear(rng: np.random.Generator, cover: np.ndarray, others: list[np.ndarray]) -> bool:
+    """Whether an object's cover, grown by a random 2–15 px gap, touches none of ``others``."""
+    gap = int(rng.integers(2, 16))
+    grown = cv2.dilate(cover.astype(np.uint8), np.ones((2 * gap + 1, 2 * gap + 1), np.uint8)) > 0
+    return not any((grown & o).any() for o in others)
 
 
 def draw_scene(seed: int, *, fast: bool = False) -> FamilyScene:
@@ -190,9 +193,7 @@ def _machines(rng: np.random.Generator, size: tuple[int, int], cover: list, dura
             float(rng.uniform(40, 140)) * float(rng.choice([-1, 1])),
             tuple(float(c) for c in rng.uniform(0.3, 1.0, 3)),
         )
-        gap = int(rng.integers(2, 16))
-        block = cv2.dilate((m.alpha(xx, yy) > 0).astype(np.uint8), np.ones((2 * gap + 1, 2 * gap + 1), np.uint8)) > 0
-        if not any((block & o).any() for o in cover):
+        if _clear(rng, m.alpha(xx, yy) > 0, cover):
             return [m]
     return []
 
