@@ -1,6 +1,6 @@
 """Accuracy over a family of randomised scenes: ``python benchmarks/bench_accuracy.py [--scenes 100]``.
 
-Each scene is drawn from :func:`vfxmodal.math.scene_family.draw_scene` with its own seed (the run's
+Each scene is drawn from :func:`vfxmodal.scene_family.draw_scene` with its own seed (the run's
 first seed is drawn at random and printed; ``--seed`` repeats a run, ``--only`` one scene), encoded as
 H.264, analysed as a user runs ``vfxmodal modes --count 10`` (with the scene's masks, if any), and
 scored against its truth. The summary prints recall and precision (true modes of at least 0.1 px),
@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from vfxmodal.math.scene_family import badness, draw_scene, recall_by, run_scene, summarise
+from vfxmodal.scene_family import badness, draw_scene, recall_by, run_scene, summarise
 
 
 def line(r: dict) -> str:

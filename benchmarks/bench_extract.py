@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from vfxmodal import Plate, compute_mode_bank, extract_shapes, select_peaks
+from vfxmodal.io.synthetic_plates import write_video
 from vfxmodal.math.pyramid import SteerablePyramid
-from vfxmodal.math.synthetic import bar_scene, write_video
+from vfxmodal.math.synthetic import bar_scene
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"
 
@@ -75,7 +76,7 @@ def bench_extraction(path: str, scene, folder: str, pyrtools_frame_s: float | No
     for k, v in bank.timings.items():
         if k == "shapes":
             continue
-        print(f"  {k:<9} {v:7.2f} s   {1000 * v / plate.frames:6.1f} ms/frame")
+        print(f"  {k:<9} {v:7.2f} s   {1000 * v / plate.frame_count:6.1f} ms/frame")
     print(f"  {'select':<9} {t2 - t1:7.2f} s")
     print(f"  {'shapes':<9} {t3 - t2:7.2f} s")
     found = ", ".join(f"{m.frequency:.3f}" for m in modes.modes)
@@ -90,7 +91,7 @@ def bench_pyramid(path: str, n: int = 20) -> float | None:
         print("\npyrtools is not installed (pip install pyrtools): no baseline")
         return None
 
-    plate = Plate(path, fps=60.0, frames=f"1-{n}")
+    plate = Plate(path, fps=60.0, frame_range=f"1-{n}")
     frames = list(plate.iter_luma())
     pyr = SteerablePyramid(frames[0].shape, levels=4)
     pyr.build(frames[0])  # warm-up (FFT plans)

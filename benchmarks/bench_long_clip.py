@@ -18,7 +18,8 @@ from pathlib import Path
 
 import psutil
 
-from vfxmodal.math.synthetic import bar_scene, write_video
+from vfxmodal.io.synthetic_plates import write_video
+from vfxmodal.math.synthetic import bar_scene
 
 FRAMES, W, H, FPS = 12_418, 432, 576, 1000.0
 MODES = [(80.0, 0.01, 0.8), (230.0, 0.01, 0.4), (410.0, 0.005, 0.3)]
@@ -66,7 +67,7 @@ def main() -> None:
             rows.append(
                 (
                     f"{args.workers} Dask workers",
-                    run([*base, "--workers", str(args.workers), "-o", str(folder / "m2.exr")]),
+                    run([*base, "--dask-workers", str(args.workers), "-o", str(folder / "m2.exr")]),
                 )
             )
         print(f"{'':16} {'wall':>8} {'peak RSS':>10}  status")

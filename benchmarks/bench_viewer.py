@@ -28,10 +28,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_viewer import BROWSER_ARGS  # noqa: E402
 
 from vfxmodal.app.viewer import open_session, serve  # noqa: E402
-from vfxmodal.graph.kinds import Mode, ModeSet  # noqa: E402
 from vfxmodal.io.modefile import write_modes  # noqa: E402
+from vfxmodal.io.synthetic_plates import write_sequence  # noqa: E402
 from vfxmodal.math.synthesis import ModalBasis, forward_warp  # noqa: E402
-from vfxmodal.math.synthetic import bar_scene, demo_scene, write_sequence  # noqa: E402
+from vfxmodal.math.synthetic import bar_scene, demo_scene  # noqa: E402
+from vfxmodal.values import Mode, ModeSet  # noqa: E402
 
 
 def start(session) -> str:

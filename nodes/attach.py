@@ -7,9 +7,9 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.graph.kinds import Image
 from vfxmodal.math.colour import srgb_to_linear
 from vfxmodal.math.synthesis import ModalBasis
+from vfxmodal.values import Image
 
 
 def load_element(path: str) -> np.ndarray:

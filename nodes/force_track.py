@@ -7,8 +7,8 @@ import scipy.ndimage as ndi
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.graph.kinds import ForceSource
 from vfxmodal.math.curves import Curve
+from vfxmodal.values import ForceSource
 
 
 class ForceTrack(NodeType):

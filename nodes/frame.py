@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.graph.kinds import Image
 from vfxmodal.io.mask import matte_problem, read_matte
+from vfxmodal.values import Image
 
 
 class Frame(NodeType):
     op = "frame"
-    doc = "The plate at the shot frame (frame − offset) or a held frame, as an image; a matte PNG sets its alpha."
+    doc = (
+        "The plate at the shot frame (frame − offset, held at the plate's ends) or a held frame, as an image; "
+        "a matte PNG sets its alpha."
+    )
     inputs = {"plate": Input("clip", "the plate")}
     params = {
         "hold_plate_frame": Param("int", None, "plate frame to hold (default: follow the shot)"),
@@ -37,7 +40,7 @@ class Frame(NodeType):
     def compute(self, ctx):
         clip = ctx.input("plate")
         hold = ctx.value("hold_plate_frame")
-        rgba = clip.rgba(hold if hold is not None else ctx.frame - clip.offset)
+        rgba = clip.rgba(hold if hold is not None else clip.plate_frame(ctx.frame))
         if ctx.value("matte"):
             matte = read_matte(ctx.value("matte"))
             if matte is None or matte.shape != rgba.shape[:2]:

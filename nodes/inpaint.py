@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.graph.kinds import Image
 from vfxmodal.math.synthesis import inpaint
+from vfxmodal.values import Image
 
 
 class Inpaint(NodeType):
@@ -22,7 +22,9 @@ class Inpaint(NodeType):
     params = {
         "method": Param("choice", "telea", "telea, ns (Navier–Stokes) or clean", choices=("telea", "ns", "clean")),
         "radius": Param("float", 3.0, "inpainting neighbourhood", units="px", min=0, above=True, max=100),
-        "clean_plate_frame": Param("int", None, "plate frame of the clean plate (default: the shot frame − offset)"),
+        "clean_plate_frame": Param(
+            "int", None, "plate frame of the clean plate (default: the shot frame − offset, held at the ends)"
+        ),
     }
     renamed = {"clean_frame": "clean_plate_frame"}
     output = "image"
@@ -51,7 +53,7 @@ class Inpaint(NodeType):
             if clip is None:
                 raise ParameterError("method clean needs the clean input connected")
             frame = ctx.value("clean_plate_frame")
-            clean = clip.rgba(frame if frame is not None else ctx.frame - clip.offset)
+            clean = clip.rgba(frame if frame is not None else clip.plate_frame(ctx.frame))
         holes = img.layers["holes.A"] > 0.5
         if clean is None:
             # a warp over the live plate has filled its holes from the object's clean plate already;

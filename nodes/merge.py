@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.graph.kinds import Image
+from vfxmodal.values import Image
 
 
 class Merge(NodeType):

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from vfxmodal.analysis import compute_mode_bank
 from vfxmodal.graph import Input, NodeType
 from vfxmodal.io.mask import read_objects
-from vfxmodal.math.extract import compute_mode_bank, with_objects
+from vfxmodal.math.extract import with_objects
 
 
 class ModeBankNode(NodeType):
@@ -22,7 +23,7 @@ class ModeBankNode(NodeType):
 
     def compute(self, ctx):
         spec = ctx.input("flow")
-        plate = spec.clip.plate(spec.frames)
+        plate = spec.clip.plate(spec.frame_range)
         masks = read_objects(spec.mask, plate) if spec.mask else []
         bank = compute_mode_bank(
             plate,

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from vfxmodal.graph import NodeType, Param
-from vfxmodal.graph.kinds import Clip
 from vfxmodal.io import colorspace
+from vfxmodal.io.plate import Clip
 
 
 class Read(NodeType):

@@ -43,11 +43,8 @@ class Selector(NodeType):
         try:
             check_selection(fps or float("inf"), fmin, fmax, p["count"], freqs)
         except VfxmodalError as exc:
-            name, _, rest = str(exc).partition(": ")
-            if name in self.params:
-                chk.problem(name, rest)
-            else:
-                chk.problem("freqs" if freqs else "fmin", str(exc))
+            name = exc.param if exc.param in self.params else "freqs" if freqs else "fmin"
+            chk.problem(name, str(exc).removeprefix(f"{name}: "))
 
     def facts(self, chk):
         bank = chk.facts("bank")

@@ -6,10 +6,9 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.graph.kinds import Trajectory
-from vfxmodal.io.plate import Roi
 from vfxmodal.math.simulate import run
 from vfxmodal.math.synthesis import ModalBasis
+from vfxmodal.values import Roi, Trajectory
 
 
 def per_mode(value, count: int, name: str) -> np.ndarray:

@@ -8,7 +8,8 @@ import fileseq
 
 from vfxmodal.errors import ParameterError, VfxmodalError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.math.track import ORIGINS, UNITS, lk_track, read_track
+from vfxmodal.io.track_file import ORIGINS, UNITS, read_track
+from vfxmodal.math.track import lk_track
 
 log = logging.getLogger("vfxmodal")
 

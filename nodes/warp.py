@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.graph.kinds import Image
 from vfxmodal.math.synthesis import ELEMENT_PLANES, ModalBasis, Motion, clean_plate, element, over_clean, splat, support
+from vfxmodal.values import Image
 
 #: the layers a warp writes (EXR channel names)
 LAYERS = ELEMENT_PLANES
@@ -104,7 +104,7 @@ class Warp(NodeType):
                 ("clean", ctx.input_hash("image"), rest_frame, ctx.input_hash("modes"), matte_path, size),
                 lambda: clean_plate(rest, matte),
             )
-            live = over_clean(clip.rgba(_plate_frame(clip, frame)), clean, weight)
+            live = over_clean(clip.rgba(clip.plate_frame(frame)), clean, weight)
         rgba, planes = element(rest, d, fwd, holes, matte, **near, live=live, background=background)
         return Image(rgba, dict(zip(LAYERS, planes, strict=True)))
 
@@ -119,12 +119,6 @@ def reference_frame(modes, plate) -> int:
         return plate.first_frame
     lo, hi = plate.frame_numbers[0], plate.frame_numbers[-1]
     return frame if lo <= frame <= hi else plate.first_frame
-
-
-def _plate_frame(clip, shot_frame: int) -> int:
-    """The plate frame under a shot frame, held at the plate's ends (as a Read node holds)."""
-    plate = clip.plate()
-    return int(np.clip(shot_frame - clip.offset, plate.frame_numbers[0], plate.frame_numbers[-1]))
 
 
 def _object_matte(modes, basis) -> np.ndarray:

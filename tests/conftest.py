@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 from staging import stage_files  # noqa: F401 (re-exported for tests)
 
-from vfxmodal.math.synthetic import ambient_bar_scene, ambient_two_bar_scene, bar_scene, two_bar_scene, write_video
+from vfxmodal.io.synthetic_plates import write_video
+from vfxmodal.math.synthetic import ambient_bar_scene, ambient_two_bar_scene, bar_scene, two_bar_scene
 
 REAL = Path(os.environ.get("VFXMODAL_REAL_DATA", Path(__file__).resolve().parents[2] / "shared" / "data" / "real"))
 
@@ -57,7 +58,8 @@ def kicked_two_bars(tmp_path_factory):
 @pytest.fixture(scope="session")
 def demo_plate(tmp_path_factory):
     """The demo's plate as a PNG sequence (the bar: 2.5, 6.5, 11 Hz, 240 frames at 60 fps) and its mask."""
-    from vfxmodal.math.synthetic import demo_scene, write_sequence
+    from vfxmodal.io.synthetic_plates import write_sequence
+    from vfxmodal.math.synthetic import demo_scene
 
     folder = tmp_path_factory.mktemp("demo_plate")
     scene = demo_scene()

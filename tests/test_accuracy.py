@@ -13,8 +13,8 @@ import secrets
 import numpy as np
 import pytest
 
-from vfxmodal.math.scene_family import draw_scene, run_scene, summarise
 from vfxmodal.math.synthetic import Bar, SyntheticScene
+from vfxmodal.scene_family import draw_scene, run_scene, summarise
 
 SCENES = 10
 # the fast family over 40 seeds (500..539, 2026-12-19): recall 0.578, precision 0.685, median MAC 0.471;
@@ -90,7 +90,7 @@ def test_scoring_pairs_found_modes_with_the_truth():
     recall_by() puts each in its band."""
     from types import SimpleNamespace
 
-    from vfxmodal.math.scene_family import recall_by, score
+    from vfxmodal.scene_family import recall_by, score
 
     drawn = draw_scene(11, fast=True)
     scene = drawn.scene

@@ -20,7 +20,7 @@ PLUGIN = """
 import os
 import numpy as np
 from vfxmodal.graph import NodeType, Param
-from vfxmodal.graph.kinds import Mode, ModeSet
+from vfxmodal.values import Mode, ModeSet
 
 class Slow(NodeType):
     op = "slow"

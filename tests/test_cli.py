@@ -192,3 +192,15 @@ def test_a_plate_with_no_mode_still_gets_its_report(tmp_path, capsys):
     assert (report / "spectrum.png").stat().st_size > 10_000 and not (report / "modes.png").exists()
     assert (report / "candidates.csv").read_text().splitlines()[0] == "frequency_hz,db_over_floor,verdict"
     assert len((report / "spectrum.csv").read_text().splitlines()) == 1 + 31  # header + bins 0..30 Hz
+
+
+def test_an_old_option_spelling_still_works_and_names_the_new_one(caplog):
+    from vfxmodal.app.cli import build_parser
+
+    with caplog.at_level("WARNING", logger="vfxmodal"):
+        args = build_parser().parse_args(["modes", "plate.mp4", "--workers", "3"])
+    assert args.dask_workers == 3
+    assert "--workers is now --dask-workers" in caplog.text
+    caplog.clear()
+    assert build_parser().parse_args(["render", "shot.yaml", "--dask-workers", "2"]).dask_workers == 2
+    assert caplog.text == ""

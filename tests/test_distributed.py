@@ -9,8 +9,8 @@ import signal
 import numpy as np
 import pytest
 
+from vfxmodal.analysis import extract_modes
 from vfxmodal.io.plate import Plate
-from vfxmodal.math.extract import extract_modes
 
 distributed = pytest.importorskip("distributed", reason="the dask extra (pip install 'vfxmodal[dask]')")
 
@@ -76,7 +76,8 @@ def test_the_modes_command_runs_on_local_workers(bar, tmp_path):
 
     scene, path = bar
     out = tmp_path / "m.exr"
-    args = ["-q", "modes", path, "--fps", "60", "--frames", "1-120", "--count", "2", "--workers", "2", "-o", str(out)]
+    args = ["-q", "modes", path, "--fps", "60", "--frames", "1-120", "--count", "2", "--dask-workers", "2"]
+    args += ["-o", str(out)]
     assert main(args) == 0
     assert len(read_modes(out).modes) == 2
 

@@ -7,9 +7,11 @@ import scipy.optimize
 
 from vfxmodal.graph.shot import load_shot
 from vfxmodal.io.modefile import Mode, ModeSet, write_modes
+from vfxmodal.io.track_file import read_track, write_track
 from vfxmodal.math.synthesis import ModalBasis
 from vfxmodal.math.synthetic import bar_scene, forcetree_scene
-from vfxmodal.math.track import Track, lk_track, read_track, write_track
+from vfxmodal.math.track import lk_track
+from vfxmodal.values import Track
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)
 
@@ -61,7 +63,7 @@ def test_nuke_convention_is_y_up_with_pixel_centres_at_half(tmp_path):
 
 def single_mode_project(tmp_path, frequency=3.0, damping=0.02, black=False):
     scene = bar_scene(width=160, height=90, frames=20, seed=11)
-    from vfxmodal.math.synthetic import write_sequence
+    from vfxmodal.io.synthetic_plates import write_sequence
 
     write_sequence(tmp_path / "plate", scene)
     if black:

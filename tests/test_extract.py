@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from vfxmodal import Plate, extract_modes
+from vfxmodal.io.synthetic_plates import write_sequence
 from vfxmodal.io.volume import DiskVolume
 from vfxmodal.math.shapes import mac
-from vfxmodal.math.synthetic import _bar_alpha, bar_scene, coverage, write_sequence
+from vfxmodal.math.synthetic import _bar_alpha, bar_scene, coverage
 
 
 def match(scene, modes):

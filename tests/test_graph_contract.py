@@ -129,8 +129,66 @@ def test_code_fingerprints_cover_the_library_and_not_the_app():
     from vfxmodal.graph.fingerprint import _closure
 
     files = {p.rsplit("/", 1)[-1] for p in _closure("vfxmodal.nodes.mode_bank")}
-    assert {"flow.py", "spectra.py", "pyramid.py", "extract.py", "peaks.py", "plate.py"} <= files
-    assert not files & {"cli.py", "demo.py", "report.py", "testing.py"}
+    assert {"flow.py", "spectra.py", "pyramid.py", "extract.py", "peaks.py", "plate.py", "analysis.py"} <= files
+    assert {"values.py", "mask.py", "volume.py"} <= files
+    assert not files & {"cli.py", "demo.py", "report.py", "testing.py", "engine.py", "cache.py", "synthesis.py"}
+
+
+def _bank_hash(staged, monkeypatch, edited: str | None = None) -> str:
+    """The mode bank's hash with the file ending in ``edited`` changed by a comment (as an edit would)."""
+    from pathlib import Path
+
+    def read(path: str) -> bytes:
+        return Path(path).read_bytes() + (b"\n# an edit\n" if edited and path.endswith(edited) else b"")
+
+    monkeypatch.setattr(fingerprint, "_read", read)
+    fingerprint.clear()
+    try:
+        return _harness("mode_bank", staged).hash(1001)
+    finally:
+        fingerprint.clear()
+
+
+@pytest.mark.parametrize(
+    "edited",
+    [
+        "vfxmodal/math/synthesis.py",
+        "vfxmodal/io/exr.py",
+        "vfxmodal/graph/engine.py",
+        "vfxmodal/graph/cache.py",
+        "vfxmodal/app/cli.py",
+        "vfxmodal/app/viewer.py",
+        "vfxmodal/__init__.py",
+    ],
+)
+def test_a_cached_bank_outlives_edits_to_code_it_does_not_run(edited, staged, monkeypatch):
+    assert _bank_hash(staged, monkeypatch, edited) == _bank_hash(staged, monkeypatch)
+
+
+@pytest.mark.parametrize(
+    "edited",
+    [
+        "vfxmodal/math/flow.py",
+        "vfxmodal/math/pyramid.py",
+        "vfxmodal/math/spectra.py",
+        "vfxmodal/analysis.py",
+        "vfxmodal/io/plate.py",
+        "vfxmodal/values.py",
+        "nodes/mode_bank.py",
+    ],
+)
+def test_an_edit_to_code_the_bank_runs_invalidates_it(edited, staged, monkeypatch):
+    assert _bank_hash(staged, monkeypatch, edited) != _bank_hash(staged, monkeypatch)
+
+
+def test_a_release_alone_invalidates_nothing_a_node_version_does(staged, monkeypatch):
+    import vfxmodal
+
+    before = _bank_hash(staged, monkeypatch)
+    monkeypatch.setattr(vfxmodal, "__version__", "99.0.0")
+    assert _bank_hash(staged, monkeypatch) == before
+    monkeypatch.setattr(type(load_op("mode_bank")), "version", load_op("mode_bank").version + 1)
+    assert _bank_hash(staged, monkeypatch) != before
 
 
 def test_an_output_of_the_wrong_kind_is_an_error_naming_the_node(tmp_path, monkeypatch):

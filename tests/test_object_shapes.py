@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from vfxmodal import Plate, extract_modes
+from vfxmodal.io.synthetic_plates import write_video
 from vfxmodal.math import object_shapes as osh
 from vfxmodal.math.shapes import mac
-from vfxmodal.math.synthetic import beam_in_wide_mask_scene, coverage, padded_mask, string_scene, write_video
+from vfxmodal.math.synthetic import beam_in_wide_mask_scene, coverage, padded_mask, string_scene
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,11 @@ import pytest
 from vfxmodal import Plate, extract_modes
 from vfxmodal.app.cli import main
 from vfxmodal.io.modefile import read_modes
+from vfxmodal.io.synthetic_plates import write_video
 from vfxmodal.math.peaks import MIN_REPEAT_MAC, ShapeTest, folded, repeat_mac
 from vfxmodal.math.shapes import mac
 from vfxmodal.math.spectra import halves_at, window
-from vfxmodal.math.synthetic import coverage, grown, machine_scene, write_video
+from vfxmodal.math.synthetic import coverage, grown, machine_scene
 
 
 def test_halves_at_is_each_halfs_own_windowed_spectrum():

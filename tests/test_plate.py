@@ -6,7 +6,8 @@ import pytest
 
 from vfxmodal import Plate
 from vfxmodal.errors import ParameterError, PlateError
-from vfxmodal.math.synthetic import bar_scene, write_sequence, write_video
+from vfxmodal.io.synthetic_plates import write_sequence, write_video
+from vfxmodal.math.synthetic import bar_scene
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +24,7 @@ def test_video_reads_every_frame_and_warns_about_the_container_rate(small, caplo
     assert plate.fps == scene.fps and plate.fps_source == "container"
     assert "container frame rate" in caplog.text
     frames = list(plate.iter_luma())
-    assert len(frames) == plate.frames == scene.frames
+    assert len(frames) == plate.frame_count == scene.frames
     assert frames[0].shape == (64, 96) and frames[0].dtype == np.float32
     assert Plate(video, fps=1000).fps == 1000.0
 
@@ -33,19 +34,28 @@ def test_sequence_patterns(small, form):
     scene, _, pattern = small
     path = pattern.replace("####", "1001") if form == "file" else pattern.replace("####", form)
     plate = Plate(path, fps=24)
-    assert plate.frame_numbers[0] == 1001 and plate.frames == scene.frames
+    assert plate.frame_numbers[0] == 1001 and plate.frame_count == scene.frames
 
 
 def test_trim_roi_and_downscale(small):
     scene, _, pattern = small
     full = next(Plate(pattern, fps=24).iter_luma())
-    plate = Plate(pattern, fps=24, frames="1003-1010", roi="10,8,64,48", downscale=2)
-    assert plate.frames == 8 and (plate.width, plate.height) == (32, 24)
-    first = next(Plate(pattern, fps=24, frames="1003-1010", roi="10,8,64,48").iter_luma())
+    plate = Plate(pattern, fps=24, frame_range="1003-1010", roi="10,8,64,48", downscale=2)
+    assert plate.frame_count == 8 and (plate.width, plate.height) == (32, 24)
+    first = next(Plate(pattern, fps=24, frame_range="1003-1010", roi="10,8,64,48").iter_luma())
     assert first.shape == (48, 64)
-    third = next(Plate(pattern, fps=24, frames="1001-1003").iter_luma())
+    third = next(Plate(pattern, fps=24, frame_range="1001-1003").iter_luma())
     assert np.allclose(third, full)  # the range starts where it says
     assert plate.read_rgb().shape == (24, 32, 3)
+
+
+def test_the_old_names_still_work_and_say_the_new_ones(small):
+    _, _, pattern = small
+    with pytest.warns(FutureWarning, match=r"Plate\(frames=\.\.\.\) is now Plate\(frame_range=\.\.\.\)"):
+        plate = Plate(pattern, fps=24, frames="1003-1010")
+    assert plate.frame_numbers == list(range(1003, 1011))
+    with pytest.warns(FutureWarning, match=r"Plate.frames is now Plate.frame_count"):
+        assert plate.frames == 8
 
 
 def test_errors_name_the_file_and_what_was_expected(small, tmp_path):
@@ -53,8 +63,8 @@ def test_errors_name_the_file_and_what_was_expected(small, tmp_path):
     cases = [
         (lambda: Plate(tmp_path / "none.mp4"), PlateError, "no such file"),
         (lambda: Plate(pattern), PlateError, "pass --fps"),
-        (lambda: Plate(pattern, fps=24, frames="900-1000"), PlateError, "outside the plate's frames"),
-        (lambda: Plate(pattern, fps=24, frames="1001-1010x2"), ParameterError, "consecutive"),
+        (lambda: Plate(pattern, fps=24, frame_range="900-1000"), PlateError, "outside the plate's frames"),
+        (lambda: Plate(pattern, fps=24, frame_range="1001-1010x2"), ParameterError, "consecutive"),
         (lambda: Plate(pattern, fps=24, roi="0,0,500,10"), ParameterError, "does not fit"),
         (lambda: Plate(pattern, fps=-3), ParameterError, "positive frame rate"),
         (lambda: Plate(tmp_path / "notes.txt"), PlateError, "unknown plate type"),

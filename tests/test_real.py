@@ -29,7 +29,7 @@ def border_density(shape, edges="tblr", width=8):
 
 
 def test_64hz_fork_within_0_3_percent_with_tines_in_antiphase(real_dir):
-    plate = Plate(real_dir / "tuningfork_64hz_1000fps.mp4", fps=1000, frames="1-1000", roi=TINES_ROI)
+    plate = Plate(real_dir / "tuningfork_64hz_1000fps.mp4", fps=1000, frame_range="1-1000", roi=TINES_ROI)
     modes = extract_modes(plate, fmin=20, count=3).modeset.modes
     fund = min(modes, key=lambda m: abs(m.frequency - 64.03))
     assert abs(fund.frequency - 64.03) / 64.03 < 0.0005  # measured 64.038 Hz (0.01 %)
@@ -42,7 +42,7 @@ def test_64hz_fork_within_0_3_percent_with_tines_in_antiphase(real_dir):
 
 
 def test_32hz_fork(real_dir):
-    plate = Plate(real_dir / "tuningfork_32hz_1000fps.mp4", fps=1000, frames="1-1000", roi=TINES_ROI)
+    plate = Plate(real_dir / "tuningfork_32hz_1000fps.mp4", fps=1000, frame_range="1-1000", roi=TINES_ROI)
     modes = extract_modes(plate, fmin=20, count=3).modeset.modes
     fund = max(modes, key=lambda m: m.power)
     assert abs(fund.frequency - 31.97) / 31.97 < 0.003

@@ -12,7 +12,8 @@ import pytest
 import scipy.optimize
 
 from vfxmodal.io.modefile import Mode, ModeSet, write_modes
-from vfxmodal.math.synthetic import bar_scene, write_sequence
+from vfxmodal.io.synthetic_plates import write_sequence
+from vfxmodal.math.synthetic import bar_scene
 
 TIP = (136, 45)  # near the bar's free end, plate pixels
 
@@ -200,13 +201,12 @@ def test_changing_a_force_rerenders_without_rerunning_the_analysis(project):
 
 def test_failed_frames_are_listed_as_a_rerunnable_range(project):
     shot = project / "failing.yaml"
-    text = (project / "ring.yaml").read_text().replace("1001-1180", "1001-1130")
-    text = text.replace(
-        "    inputs: {image: warp}", "    inputs: {image: warp, clean: plate}\n    params: {method: clean}"
-    )
-    shot.write_text(text)
+    shot.write_text((project / "ring.yaml").read_text().replace("1001-1180", "1001-1130"))
+    (project / "fail").mkdir()
+    for f in range(1121, 1131):  # a folder where the frame's file goes: those frames cannot be written
+        (project / "fail" / f"f.{f}.exr").mkdir()
     res = vfx("render", shot, "--cache", project / "cache", "--set", f"out.path={project}/fail/f.####.exr")
     assert res.returncode == 1
     assert "10 frame(s) failed: 1121-1130" in res.stderr and "--frames 1121-1130" in res.stderr
-    assert "fill (inpaint): frame 1121" in res.stderr
-    assert len(os.listdir(project / "fail")) == 120
+    assert "frame 1121" in res.stderr
+    assert sum((project / "fail" / f).is_file() for f in os.listdir(project / "fail")) == 120

@@ -42,9 +42,9 @@ def test_step_matches_the_analytic_impulse_response():
 
 def test_a_force_in_px_sags_any_object_by_that_much():
     """units px: the same strength gives the same static deflection on a 2.5 Hz bar and a 64 Hz fork."""
-    from vfxmodal.graph.kinds import ForceSource
     from vfxmodal.math.curves import Curve
     from vfxmodal.math.simulate import run
+    from vfxmodal.values import ForceSource
 
     rng = np.random.default_rng(3)
     for freqs in ([2.5, 6.5, 11.0], [64.0, 410.0]):
@@ -63,9 +63,9 @@ def test_a_force_in_px_sags_any_object_by_that_much():
 
 def test_a_followed_velocity_is_converted_to_simulated_seconds():
     """A track's px per playback second is 1/time_scale as many px per simulated second."""
-    from vfxmodal.graph.kinds import ForceSource
     from vfxmodal.math.curves import Curve
     from vfxmodal.math.simulate import run
+    from vfxmodal.values import ForceSource
 
     phi = np.array([[0.3 + 0.1j, 0.9 - 0.2j]])
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from vfxmodal.graph.kinds import Trajectory
 from vfxmodal.math.synthesis import BLOCK, LANES, ModalBasis, Motion, forward_warp, inpaint, splat
 from vfxmodal.math.synthetic import smooth_modes
+from vfxmodal.values import Trajectory
 
 
 @pytest.mark.parametrize("k", [1, 3, 34])

@@ -247,6 +247,26 @@ def test_the_page_steps_exactly_as_simulate(page):
         np.testing.assert_allclose(np.reshape(js, (2, 2)), a, rtol=1e-9, atol=1e-12)
 
 
+def test_the_page_pulls_exactly_as_simulate(page):
+    """The page's pulled state (Eq. 15–17) equals simulate's, and it reads the shapes over the
+    simulation's contact radius, which the server gives it."""
+    from vfxmodal.math.simulate import _pulled_state
+    from vfxmodal.math.synthesis import CONTACT_RADIUS
+
+    rng = np.random.default_rng(7)
+    for maximize in ("displacement", "velocity"):
+        for k in (1, 3):
+            c = rng.normal(size=k) + 1j * rng.normal(size=k)
+            omega = 2 * np.pi * rng.uniform(1, 60, k)
+            amount = float(rng.uniform(-5, 5))
+            js = page.evaluate(
+                "([cr, ci, a, w, m]) => Array.from(window.vfx.pulledState([cr, ci], a, w, m))",
+                [c.real.tolist(), c.imag.tolist(), amount, omega.tolist(), maximize],
+            )
+            np.testing.assert_allclose(np.reshape(js, (k, 2)), _pulled_state(c, amount, omega, maximize), rtol=1e-9)
+    assert page.evaluate("window.vfx.contactRadius()") == CONTACT_RADIUS
+
+
 def test_bad_requests_get_a_clear_4xx(viewer):
     session, url = viewer
     status, body = _get(url + "api/take?path=/etc/passwd")

@@ -7,9 +7,9 @@ import pytest
 
 from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph.cache import DiskCache
-from vfxmodal.graph.kinds import Track
 from vfxmodal.io import volume as volume_module
 from vfxmodal.io.volume import DiskVolume, load
+from vfxmodal.values import Track
 
 
 def _rss() -> int:

@@ -1,7 +1,7 @@
 """The analysis on a Dask cluster (the ``dask`` extra: ``pip install 'vfxmodal[dask]'``).
 
-The plate is split into frame chunks (:data:`vfxmodal.math.extract.CHUNK_FRAMES`); each task is
-:func:`vfxmodal.math.extract.field_chunk`, which opens the plate from its path (shared storage),
+The plate is split into frame chunks (:data:`vfxmodal.analysis.CHUNK_FRAMES`); each task is
+:func:`vfxmodal.analysis.field_chunk`, which opens the plate from its path (shared storage),
 rebuilds the estimator and the filter from the plate's first frame, and returns that chunk's
 filtered displacements on the spectral grid. The client writes them into the one volume the
 single-process pass would have filled, so the spectra, the picks and the mode file are the same bit
@@ -18,8 +18,8 @@ import logging
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from vfxmodal.analysis import FieldJob, field_chunk
 from vfxmodal.errors import ParameterError
-from vfxmodal.math.extract import FieldJob, field_chunk
 
 log = logging.getLogger("vfxmodal")
 
@@ -59,7 +59,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
 
 
 def dask_chunks(client):
-    """A ``chunks`` strategy for :func:`vfxmodal.math.extract.compute_mode_bank` on ``client``."""
+    """A ``chunks`` strategy for :func:`vfxmodal.analysis.compute_mode_bank` on ``client``."""
     distributed = _distributed()
 
     def run(job: FieldJob, ranges: list[tuple[int, int]]):

@@ -9,9 +9,17 @@ from __future__ import annotations
 
 
 class VfxmodalError(Exception):
-    """Root of every error vfxmodal raises on purpose."""
+    """Root of every error vfxmodal raises on purpose.
+
+    ``param``: the parameter the error is about, when it is about one (a node's check reports it
+    there); the message names it too, for a reader without the node.
+    """
 
     exit_code = 2
+
+    def __init__(self, *args, param: str | None = None) -> None:
+        super().__init__(*args)
+        self.param = param
 
 
 class PlateError(VfxmodalError):
@@ -32,3 +40,10 @@ class ModeFileError(VfxmodalError):
 
 class SelectionError(VfxmodalError):
     """No usable mode could be selected with the given settings."""
+
+
+def renamed(old: str, new: str) -> None:
+    """Say once per call site that ``old`` is now spelled ``new`` (the old spelling still works)."""
+    import warnings
+
+    warnings.warn(f"{old} is now {new} (the old spelling still works)", FutureWarning, stacklevel=3)

@@ -3,9 +3,9 @@
 import cv2
 import numpy as np
 
-from vfxmodal.graph.kinds import Image, Trajectory
 from vfxmodal.io.modefile import Mode, ModeSet
 from vfxmodal.testing import NodeHarness
+from vfxmodal.values import Image, Trajectory
 
 
 def test_the_anchor_lands_on_the_displaced_point(tmp_path):

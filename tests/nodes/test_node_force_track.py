@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.graph.kinds import ForceSource
 from vfxmodal.testing import NodeHarness
+from vfxmodal.values import ForceSource
 
 
 def test_an_impulse_at_a_point():

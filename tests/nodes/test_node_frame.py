@@ -14,6 +14,14 @@ def test_the_frame_follows_the_shot_through_the_offset(staged):
     assert np.abs(img.rgba[:, :, :3] - raw).max() < 1e-6
 
 
+def test_past_the_plate_the_frame_holds_its_ends_as_a_warp_does(staged):
+    clip = Clip(str(staged / "plate.####.png"), 60, 0, "linear")
+    h = NodeHarness("frame", inputs={"plate": clip}, frames=(995, 1020))
+    first, last = clip.rgba(1001), clip.rgba(1010)
+    assert np.array_equal(h.evaluate(995).rgba, first) and np.array_equal(h.evaluate(1020).rgba, last)
+    assert [clip.plate_frame(f) for f in (990, 1001, 1005, 1010, 1030)] == [1001, 1001, 1005, 1010, 1010]
+
+
 def test_hold_and_matte(staged):
     m = np.zeros((270, 480), np.uint8)
     m[:, 240:] = 255

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.graph.kinds import Image
 from vfxmodal.testing import NodeHarness
+from vfxmodal.values import Image
 
 
 def _img(r, a, layer=None):

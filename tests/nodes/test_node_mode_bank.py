@@ -2,13 +2,13 @@
 
 import numpy as np
 
-from vfxmodal.graph.kinds import ModeBank
 from vfxmodal.testing import NodeHarness
+from vfxmodal.values import ModeBank
 
 
 def test_the_spectrum_peaks_at_the_bar_modes(banked):
     scene, _, _, _, bank = banked
-    assert isinstance(bank, ModeBank) and bank.fps == scene.fps and bank.frames == scene.frames
+    assert isinstance(bank, ModeBank) and bank.fps == scene.fps and bank.frame_count == scene.frames
     top = bank.frequencies[np.argmax(bank.power[1:]) + 1]
     assert abs(top - 2.5) <= bank.resolution  # the strongest line is the 2.5 Hz mode, within a bin
 

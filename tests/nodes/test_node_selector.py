@@ -3,8 +3,8 @@
 import pytest
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.graph.kinds import ModeSet
 from vfxmodal.testing import NodeHarness
+from vfxmodal.values import ModeSet
 
 
 def test_the_three_bar_modes_are_picked(banked):

@@ -5,9 +5,9 @@ import pytest
 import scipy.optimize
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.graph.kinds import ForceSource, Trajectory
 from vfxmodal.io.modefile import Mode, ModeSet
 from vfxmodal.testing import NodeHarness
+from vfxmodal.values import ForceSource, Trajectory
 
 
 def _modes():

@@ -243,7 +243,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     if not args.output.lower().endswith(".exr"):
         raise ParameterError(f"-o: a mode file is an EXR; got {args.output!r}")
     freqs = parse_frequency_list(args.freqs) if args.freqs else None
-    plate = Plate(args.plate, fps=args.fps, frames=args.frames, roi=args.roi, downscale=args.downscale)
+    plate = Plate(args.plate, fps=args.fps, frame_range=args.frames, roi=args.roi, downscale=args.downscale)
     masks = [m for path in args.mask or [] for m in read_objects(path, plate)]
     mask = masks if len(masks) > 1 else masks[0] if masks else None
     with _analysis_chunks(args) as chunks:
@@ -257,7 +257,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
                 paths = write_report(exc.analysis, args.report)
                 log.warning("no mode; wrote the report of what the plate holds: %s", ", ".join(paths))
             raise
-    write_modes(args.output, analysis.modeset)
+    write_modes(args.output, analysis.modeset, version=__version__)
     n = len(analysis.modeset.modes)
     log.info("wrote %s (%d mode%s, %dx%d)", args.output, n, "" if n == 1 else "s", *analysis.modeset.shape[::-1])
     if analysis.modeset.objects is not None:
@@ -277,28 +277,43 @@ def cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Renamed(argparse.Action):
+    """Stores the value; an old spelling of the option still works and says the new one."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if option_string != self.option_strings[0]:
+            log.warning("%s is now %s (the old spelling still works)", option_string, self.option_strings[0])
+        setattr(namespace, self.dest, values)
+
+
 def _dask_options(p: argparse.ArgumentParser) -> None:
     dist = p.add_mutually_exclusive_group()
     dist.add_argument(
-        "--workers", type=_positive("--workers", int), help="compute the flow on a local Dask cluster of N processes"
+        "--dask-workers",
+        "--workers",
+        dest="dask_workers",
+        metavar="N",
+        action=_Renamed,
+        type=_positive("--dask-workers", int),
+        help="compute the flow on a local Dask cluster of N processes",
     )
     dist.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="compute the flow on this Dask cluster")
 
 
 @contextlib.contextmanager
 def _analysis_chunks(args: argparse.Namespace):
-    """The flow's ``chunks`` strategy: a Dask cluster's (--workers/--scheduler), else None (this process)."""
-    if not (args.workers or args.scheduler):
+    """The flow's ``chunks`` strategy: a Dask cluster's (--dask-workers/--scheduler), else None (this process)."""
+    if not (args.dask_workers or args.scheduler):
         yield None
         return
     from vfxmodal.distributed import dask_chunks, dask_client
 
-    with dask_client(args.scheduler, args.workers) as client:
+    with dask_client(args.scheduler, args.dask_workers) as client:
         yield dask_chunks(client)
 
 
 def _extract(plate, mask, args: argparse.Namespace, freqs, chunks):
-    from vfxmodal.math.extract import extract_modes
+    from vfxmodal.analysis import extract_modes
 
     return extract_modes(
         plate,

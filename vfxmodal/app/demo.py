@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from vfxmodal import __version__
 from vfxmodal.app.report import write_report
 from vfxmodal.app.viewer import plate_analysis
 from vfxmodal.errors import ParameterError
@@ -23,9 +24,10 @@ from vfxmodal.graph.cache import default_cache_dir
 from vfxmodal.graph.render_loop import RenderResult, render
 from vfxmodal.graph.shot import load_shot
 from vfxmodal.io.modefile import write_modes
+from vfxmodal.io.synthetic_plates import robot_sprite, write_sequence
 from vfxmodal.math.colour import linear_to_srgb
 from vfxmodal.math.extract import Analysis, select_modes
-from vfxmodal.math.synthetic import SyntheticScene, demo_scene, forcetree_scene, robot_sprite, write_sequence
+from vfxmodal.math.synthetic import SyntheticScene, demo_scene, forcetree_scene
 
 log = logging.getLogger("vfxmodal")
 SCENES = ("demo", "robot", "forcetree")
@@ -79,7 +81,7 @@ def run_demo(folder: str, name: str = "demo") -> DemoResult:
     peaks, modeset = select_modes(bank, count=len(scene.frequencies), dropped=dropped)
     analysis = Analysis(bank, peaks, modeset, dropped)
     modes_path = os.path.join(folder, "modes.exr")
-    write_modes(modes_path, analysis.modeset)
+    write_modes(modes_path, analysis.modeset, version=__version__)
     report = write_report(analysis, os.path.join(folder, "report"))
     graph = load_shot(scene_file(name), variables={"DEMO": folder}, cache_dir=os.path.join(folder, "cache"))
     result = render(graph)

@@ -116,7 +116,7 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
                 color="#c53030",
             )
     bottom.set_xlabel(
-        f"frequency (Hz)   —   {bank.fps:g} fps capture, {bank.frames} frames, resolution {bank.resolution:.3g} Hz"
+        f"frequency (Hz)   —   {bank.fps:g} fps capture, {bank.frame_count} frames, resolution {bank.resolution:.3g} Hz"
     )
     top.set_ylabel(f"power {'in the mask' if bank.masked else 'over the frame'} (dB re 1 px²)")
     bottom.set_ylabel("over the noise floor (dB)")

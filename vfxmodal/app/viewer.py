@@ -17,7 +17,6 @@ import json
 import logging
 import math
 import os
-import tempfile
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -25,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from vfxmodal import __version__
 from vfxmodal.errors import ParameterError, SelectionError, VfxmodalError
-from vfxmodal.graph.kinds import Mode, ModeBank, ModeSet
+from vfxmodal.values import Mode, ModeBank, ModeSet
 
 log = logging.getLogger("vfxmodal")
 STATIC = Path(__file__).with_name("viewer_static")
@@ -252,6 +252,8 @@ class Session:
         return ModeSet(modes, self.fps_fraction, None, 1.0, dict(self.attributes))
 
     def info(self) -> dict:
+        from vfxmodal.math.synthesis import CONTACT_RADIUS
+
         w, h = self.size
         return {
             "source": str(self.source),
@@ -259,7 +261,7 @@ class Session:
             "width": w,
             "height": h,
             "fps": self.fps,
-            "frames": None if self.bank is None else self.bank.frames,
+            "frames": None if self.bank is None else self.bank.frame_count,
             "spectrum": self.bank is not None,
             "modesPath": str(self.modes_path),
             "shot": str(self.shot_path) if self.shot_path else None,
@@ -267,6 +269,8 @@ class Session:
             "modes": [self.candidates[i].record() for i in self.selected],
             "nyquist": self.nyquist(),
             "extend": EXTEND_PX,
+            # the page's pull reads the shapes as the simulation does: the same reach off the object
+            "contactRadius": CONTACT_RADIUS,
         }
 
     def spectrum(self) -> dict:
@@ -345,7 +349,7 @@ class Session:
                 modeset.attributes.update(self.attributes)
             else:
                 modeset = self.modeset(ids)
-            write_modes(self.modes_path, modeset)
+            write_modes(self.modes_path, modeset, version=__version__)
             written = [str(self.modes_path)]
             if modeset.objects is not None:
                 from vfxmodal.io.mask import matte_path, write_matte
@@ -496,7 +500,7 @@ def check_source(
         from vfxmodal.io.mask import read_mask
         from vfxmodal.io.plate import Plate
 
-        plate = Plate(source, fps=fps, frames=frames)
+        plate = Plate(source, fps=fps, frame_range=frames)
         if mask:
             read_mask(mask, plate)
     return kind != "modes"
@@ -550,9 +554,7 @@ def plate_analysis(source, fps=None, mask=None, frames=None, cache_dir=None):
     """The analysis of a plate as a shot graph, read → flow → mode_bank → selector (nodes ``bank``
     and ``select``): what ``vfxmodal view PLATE`` evaluates, so that whoever else evaluates it (the
     demo) leaves the analysis in the same disk cache."""
-    import yaml
-
-    from vfxmodal.graph.shot import load_shot
+    from vfxmodal.graph.shot import build_shot
 
     nodes = {
         "plate": {"op": "read", "params": {"path": os.path.abspath(source), **({"fps": fps} if fps else {})}},
@@ -568,10 +570,7 @@ def plate_analysis(source, fps=None, mask=None, frames=None, cache_dir=None):
         "select": {"op": "selector", "inputs": {"bank": "bank"}},
     }
     doc = {"vfxmodal": 1, "shot": "view", "frames": "1-1", "fps": 24, "nodes": nodes}
-    with tempfile.TemporaryDirectory() as tmp:
-        shot = Path(tmp) / "view.yaml"
-        shot.write_text(yaml.safe_dump(doc))
-        return load_shot(shot, cache_dir=cache_dir)
+    return build_shot(doc, folder=os.getcwd(), cache_dir=cache_dir)
 
 
 def _open_plate(source, fps, mask, frames, output, cache_dir) -> Session:

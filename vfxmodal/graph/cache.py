@@ -224,7 +224,7 @@ def decode(tree: Any, arrays: dict[int, np.ndarray]) -> Any:
             return cls(
                 fields["path"],
                 fps=fields["fps"],
-                frames=tuple(fields["frames"]),
+                frame_range=tuple(fields["frames"]),
                 roi=fields["roi"],
                 downscale=fields["downscale"],
             )

@@ -308,7 +308,7 @@ class Graph:
         #: (node, parameter, message) of what validation found legal but suspicious
         self.warnings: list[tuple[str, str | None, str]] = []
         #: where shot-level analysis measures its frames: a ``chunks`` strategy of
-        #: :func:`vfxmodal.math.extract.compute_mode_bank` (``render --workers/--scheduler``: a Dask
+        #: :func:`vfxmodal.analysis.compute_mode_bank` (``render --workers/--scheduler``: a Dask
         #: cluster's) or None (this process). Not in any hash: the result is the same bit for bit.
         self.chunks = None
 

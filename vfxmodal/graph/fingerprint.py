@@ -15,7 +15,6 @@ import sys
 from functools import cache
 from pathlib import Path
 
-from vfxmodal import __version__
 from vfxmodal.io.sequence import files_on_disk
 
 
@@ -36,19 +35,54 @@ def file_fingerprint(path: str | None) -> str | None:
     return hashlib.sha256(json.dumps(stats).encode()).hexdigest()
 
 
+#: The package's floors, lowest first (docs/architecture.md). A module imports only from its own
+#: floor and those below it (tests/test_floors.py); the values travel on the lowest.
+FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("base", ("vfxmodal.errors", "vfxmodal.progress", "vfxmodal.values")),
+    ("math", ("vfxmodal.math",)),
+    ("io", ("vfxmodal.io",)),
+    ("pipeline", ("vfxmodal.analysis", "vfxmodal.distributed", "vfxmodal.scene_family")),
+    ("graph", ("vfxmodal.graph",)),
+    ("app", ("vfxmodal.app", "vfxmodal.testing", "vfxmodal.__main__", "vfxmodal")),
+    # the node types: the engine loads them by name, nothing imports them; they may use any floor
+    ("nodes", ("vfxmodal.nodes",)),
+)
+#: floors whose code a node's computation runs: a node's fingerprint follows its imports into these
+#: (and into other nodes' modules), never into the engine, the applications or the package facade
+COMPUTATION_FLOORS = frozenset({"base", "math", "io", "pipeline", "nodes"})
+
+
+def floor_of(module_name: str) -> str | None:
+    """The floor a vfxmodal module is on (the longest matching prefix); None for other modules."""
+    best, length = None, -1
+    for name, prefixes in FLOORS:
+        for p in prefixes:
+            if (module_name == p or module_name.startswith(p + ".")) and len(p) > length:
+                best, length = name, len(p)
+    return best
+
+
 @cache
 def code_fingerprint(module_name: str, path: str | None = None) -> str:
-    """The package version and the source of ``module_name`` (its file ``path`` when it is a plugin
-    loaded from a file) and of every vfxmodal module it imports, directly or through others (read
-    from the import statements, including those inside functions).
+    """The source of ``module_name`` (its file ``path`` when it is a plugin loaded from a file) and of
+    every vfxmodal module of the computation floors (:data:`COMPUTATION_FLOORS`) it imports at run
+    time, directly or through others (read from the import statements, including those inside
+    functions; a name taken from a package's facade counts as the module that defines it).
 
-    Computed once per process (:func:`clear` forgets it, e.g. after editing a plugin in a session)."""
+    Not the engine, the applications or the package version: editing the render, the EXR writer or
+    the CLI leaves a cached mode bank valid, and a release invalidates nothing by itself (a node
+    that computes differently says so with its ``version``). Computed once per process
+    (:func:`clear` forgets it, e.g. after editing a plugin in a session)."""
     files = sorted(_closure(module_name, path))
-    h = hashlib.sha256(__version__.encode())
+    h = hashlib.sha256()
     for f in files:
         h.update(f.encode())
-        h.update(Path(f).read_bytes())
+        h.update(_read(f))
     return h.hexdigest()
+
+
+def _read(path: str) -> bytes:
+    return Path(path).read_bytes()
 
 
 def clear() -> None:
@@ -63,6 +97,7 @@ def _closure(module_name: str, path: str | None = None) -> frozenset[str]:
     seen: set[str] = set()
     todo: list[tuple[str, str | None]] = [(module_name, path)]
     files: set[str] = set()
+    first = True
     while todo:
         name, origin = todo.pop()
         if name in seen:
@@ -71,12 +106,32 @@ def _closure(module_name: str, path: str | None = None) -> frozenset[str]:
         origin = origin or _origin(name)
         if origin is None:
             continue
+        if not first and floor_of(name) not in COMPUTATION_FLOORS:
+            continue
+        first = False
         files.add(origin)
         package = name if origin.endswith("__init__.py") else name.rpartition(".")[0]
         for dep in _imports(origin, package):
             if dep == "vfxmodal" or dep.startswith("vfxmodal."):
-                todo.append((dep, None))
+                todo.append((_defining_module(dep), None))
     return frozenset(files)
+
+
+def _defining_module(name: str) -> str:
+    """``name`` itself when it is a module; else, for ``package.attr``, the module that defines the
+    attribute (``vfxmodal.Plate`` → ``vfxmodal.io.plate``, through the package's facade); else
+    ``name``."""
+    if _origin(name) is not None:
+        return name
+    parent, _, attr = name.rpartition(".")
+    if attr.startswith("__") or not (_origin(parent) or "").endswith("__init__.py"):
+        return name  # a module's own names are reached through its imports, which are followed
+    try:
+        value = getattr(importlib.import_module(parent), attr)
+    except (ImportError, AttributeError):
+        return name
+    owner = getattr(value, "__module__", None)
+    return owner if isinstance(owner, str) and owner.startswith("vfxmodal") else name
 
 
 def _origin(name: str) -> str | None:
@@ -91,20 +146,49 @@ def _origin(name: str) -> str | None:
     return origin if origin and origin.endswith(".py") else None
 
 
+def runtime_imports(tree: ast.Module) -> list[ast.Import | ast.ImportFrom]:
+    """The import statements of a module that run: all of them, in functions too, except those under
+    ``if TYPE_CHECKING:`` (annotations only)."""
+    out: list = []
+
+    def visit(node: ast.AST) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and _is_type_checking(child.test):
+                for sub in child.orelse:
+                    visit_one(sub)
+                continue
+            visit_one(child)
+
+    def visit_one(node: ast.AST) -> None:
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            out.append(node)
+        visit(node)
+
+    visit(tree)
+    return out
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def imported_modules(node: ast.Import | ast.ImportFrom, package: str) -> list[str]:
+    """The absolute names one import statement reads: ``import a.b`` → a.b; ``from m import x`` →
+    m and m.x (x may be a module, or a name m defines)."""
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    if node.level:
+        base = package.split(".")
+        base = base[: len(base) - (node.level - 1)] if node.level > 1 else base
+        mod = ".".join(base + ([node.module] if node.module else []))
+    else:
+        mod = node.module or ""
+    return [mod] + [f"{mod}.{a.name}" for a in node.names]
+
+
 @cache
 def _imports(path: str, package: str) -> frozenset[str]:
     tree = ast.parse(Path(path).read_text(), path)
-    out: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            out.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[: len(base) - (node.level - 1)] if node.level > 1 else base
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
-            out.add(mod)
-            out.update(f"{mod}.{a.name}" for a in node.names)  # `from . import x` may name a module
-    return frozenset(out)
+    return frozenset(m for node in runtime_imports(tree) for m in imported_modules(node, package))

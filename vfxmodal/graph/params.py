@@ -20,7 +20,6 @@ from vfxmodal.errors import ParameterError
 from vfxmodal.math.curves import Curve
 
 REQUIRED = object()
-PARAM_TYPES = ("float", "int", "bool", "str", "path", "choice", "vec2", "points", "floats", "frames", "frequencies")
 
 
 @dataclass(frozen=True)
@@ -59,6 +58,10 @@ class Param:
     #: "point" (a position in plate pixels) or "direction": converted from the shot's ``coordinates``
     space: str = ""
 
+    def __post_init__(self) -> None:
+        if self.type not in CONVERTERS:
+            raise ValueError(f"unknown parameter type {self.type!r} (known: {', '.join(PARAM_TYPES)})")
+
     def coerce(self, value: Any) -> Any:
         """Check and convert a shot-file value; raises ParameterError with what was expected."""
         if value is None and self.default is None:
@@ -77,57 +80,7 @@ class Param:
         return out
 
     def _convert(self, value: Any) -> Any:
-        t = self.type
-        if t in ("float", "int"):
-            if not _is_num(value):
-                raise ParameterError(f"expected {'an integer' if t == 'int' else 'a number'}, got {value!r}")
-            if t == "int" and float(value) != int(value):
-                raise ParameterError(f"expected an integer, got {value!r}")
-            return int(value) if t == "int" else float(value)
-        if t == "bool":
-            if not isinstance(value, bool):
-                raise ParameterError(f"expected true or false, got {value!r}")
-            return value
-        if t in ("str", "path"):
-            if not isinstance(value, str) or not value or "\0" in value:
-                raise ParameterError(f"expected a {'path' if t == 'path' else 'string'}, got {value!r}")
-            return value
-        if t == "choice":
-            if not isinstance(value, str | int | float) or value not in self.choices:
-                raise ParameterError(f"expected one of {', '.join(map(str, self.choices))}, got {value!r}")
-            return value
-        if t == "vec2":
-            if not (isinstance(value, list | tuple) and len(value) == 2 and all(_is_num(v) for v in value)):
-                raise ParameterError(f"expected [x, y], got {value!r}")
-            return [float(v) for v in value]
-        if t == "points":
-            ok = (
-                isinstance(value, list)
-                and value
-                and all(isinstance(p, list | tuple) and len(p) == 2 and all(_is_num(v) for v in p) for p in value)
-            )
-            if not ok:
-                raise ParameterError(f"expected a list of [x, y] points, got {value!r}")
-            return [[float(v) for v in p] for p in value]
-        if t == "floats":
-            if _is_num(value):
-                return float(value)
-            if isinstance(value, list) and value and all(_is_num(v) for v in value):
-                return [float(v) for v in value]
-            raise ParameterError(f"expected a number or a list of numbers, got {value!r}")
-        if t == "frequencies":
-            # '64,128' or '72-92' as in --freqs, or YAML's own numbers: 600, [64, 128], [64, '72-92']
-            vals = value if isinstance(value, list) else [value]
-            ok = vals and all((_is_num(v) or (isinstance(v, str) and v.strip())) for v in vals)
-            if not ok:
-                raise ParameterError(f"expected frequencies like 64, [64, 128] or '72-92', got {value!r}")
-            return ",".join(f"{v:g}" if _is_num(v) else v.strip() for v in vals)
-        if t == "frames":
-            vals = value if isinstance(value, list) else [value]
-            if not vals or not all(isinstance(v, int) and _is_num(v) for v in vals):
-                raise ParameterError(f"expected a frame number or a list of them, got {value!r}")
-            return list(vals)
-        raise ParameterError(f"unknown parameter type {t!r}")
+        return CONVERTERS[self.type](self, value)
 
     def _constrain(self, value: Any, where: str = "") -> None:
         numbers = [float(v) for v in np.ravel(np.asarray(value, dtype=object)) if _is_num(v)]
@@ -164,6 +117,94 @@ LARGEST = 1e12
 def _is_num(v: Any) -> bool:
     """A finite int or float (not a bool), of a magnitude below :data:`LARGEST`."""
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and abs(v) < LARGEST
+
+
+# --- converters: one per parameter type, from a shot file's (YAML) value to the node's value -----
+
+
+def _number(p: Param, value: Any) -> float | int:
+    integer = p.type == "int"
+    if not _is_num(value):
+        raise ParameterError(f"expected {'an integer' if integer else 'a number'}, got {value!r}")
+    if integer and float(value) != int(value):
+        raise ParameterError(f"expected an integer, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _bool(p: Param, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ParameterError(f"expected true or false, got {value!r}")
+    return value
+
+
+def _text(p: Param, value: Any) -> str:
+    if not isinstance(value, str) or not value or "\0" in value:
+        raise ParameterError(f"expected a {'path' if p.type == 'path' else 'string'}, got {value!r}")
+    return value
+
+
+def _choice(p: Param, value: Any) -> Any:
+    if not isinstance(value, str | int | float) or value not in p.choices:
+        raise ParameterError(f"expected one of {', '.join(map(str, p.choices))}, got {value!r}")
+    return value
+
+
+def _vec2(p: Param, value: Any) -> list[float]:
+    if not (isinstance(value, list | tuple) and len(value) == 2 and all(_is_num(v) for v in value)):
+        raise ParameterError(f"expected [x, y], got {value!r}")
+    return [float(v) for v in value]
+
+
+def _points(p: Param, value: Any) -> list[list[float]]:
+    ok = (
+        isinstance(value, list)
+        and value
+        and all(isinstance(q, list | tuple) and len(q) == 2 and all(_is_num(v) for v in q) for q in value)
+    )
+    if not ok:
+        raise ParameterError(f"expected a list of [x, y] points, got {value!r}")
+    return [[float(v) for v in q] for q in value]
+
+
+def _floats(p: Param, value: Any) -> float | list[float]:
+    if _is_num(value):
+        return float(value)
+    if isinstance(value, list) and value and all(_is_num(v) for v in value):
+        return [float(v) for v in value]
+    raise ParameterError(f"expected a number or a list of numbers, got {value!r}")
+
+
+def _frequencies(p: Param, value: Any) -> str:
+    # '64,128' or '72-92' as in --freqs, or YAML's own numbers: 600, [64, 128], [64, '72-92']
+    vals = value if isinstance(value, list) else [value]
+    ok = vals and all((_is_num(v) or (isinstance(v, str) and v.strip())) for v in vals)
+    if not ok:
+        raise ParameterError(f"expected frequencies like 64, [64, 128] or '72-92', got {value!r}")
+    return ",".join(f"{v:g}" if _is_num(v) else v.strip() for v in vals)
+
+
+def _frames(p: Param, value: Any) -> list[int]:
+    vals = value if isinstance(value, list) else [value]
+    if not vals or not all(isinstance(v, int) and _is_num(v) for v in vals):
+        raise ParameterError(f"expected a frame number or a list of them, got {value!r}")
+    return list(vals)
+
+
+#: parameter type → converter (raises ParameterError saying what was expected)
+CONVERTERS: dict[str, Callable[[Param, Any], Any]] = {
+    "float": _number,
+    "int": _number,
+    "bool": _bool,
+    "str": _text,
+    "path": _text,
+    "choice": _choice,
+    "vec2": _vec2,
+    "points": _points,
+    "floats": _floats,
+    "frames": _frames,
+    "frequencies": _frequencies,
+}
+PARAM_TYPES = tuple(CONVERTERS)
 
 
 @dataclass(frozen=True)

@@ -99,7 +99,7 @@ def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_exi
     result = RenderResult()
     pending: deque = deque()
     total = len(frames)
-    # one progress line every few seconds (a line per frame was 180 lines for the demo); each frame's
+    # one progress line every few seconds (a line per frame would be 180 for the demo); each frame's
     # files at debug level
     progress = Progress("render", total)
 

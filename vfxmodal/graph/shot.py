@@ -168,6 +168,23 @@ def load_shot(
         raise ShotError(str(path), [f"{path}: expected a mapping with vfxmodal, shot, frames, fps and nodes"])
     loader = _Loader(name, dict(variables or {}), problems)
     doc = loader.build(tree)
+    return _build(doc, path, path.resolve().parent, loader, problems, sets, cache_dir)
+
+
+def build_shot(doc: dict, *, folder: str | os.PathLike, cache_dir: str | os.PathLike | None = None) -> Graph:
+    """Validate and build the graph of a shot given as data (what a shot file holds, as a dict):
+    how an application makes a shot of its own without writing a file. Relative paths are read
+    against ``folder``; errors name the shot by its ``shot`` name. Raises ShotError listing every
+    problem."""
+    name = str(doc.get("shot") or "shot")
+    problems: list[str] = []
+    loader = _Loader(name, {}, problems)
+    return _build(dict(doc), None, Path(folder).resolve(), loader, problems, None, cache_dir)
+
+
+def _build(doc: dict, path: Path | None, folder: Path, loader, problems: list[str], sets, cache_dir) -> Graph:
+    name = path.name if path else loader.name
+    where_named = str(path) if path else name
     lines = loader.lines
 
     def at(*keys: Any) -> str:
@@ -219,7 +236,7 @@ def load_shot(
         target = specs[node_name] if param == "enabled" else specs[node_name].setdefault("params", {})
         target[param] = loader.substitute(value, 0) if isinstance(value, str) else value
 
-    shot = Shot(shot_name or "", frames, float(fps), path.resolve().parent, path.resolve())
+    shot = Shot(shot_name or "", frames, float(fps), folder, path.resolve() if path else None)
     instances: dict[str, NodeInstance] = {}
     for node_name, spec in specs.items():
         inst = _build_node(node_name, spec, shot, at, problems)
@@ -229,19 +246,19 @@ def load_shot(
     if not problems:
         _check_cycles(instances, at, problems)
     if problems:
-        raise ShotError(str(path), problems)
+        raise ShotError(where_named, problems)
     graph = Graph(shot, instances, Path(cache_dir) if cache_dir else default_cache_dir())
     if coordinates == "nuke":
         _from_nuke(graph, at, problems)
         if problems:
-            raise ShotError(str(path), problems)
+            raise ShotError(where_named, problems)
     for node_name, param, message in validate(graph):
         if param is None:
             problems.append(f"{node_name}: {message} {at('nodes', node_name)}")
         else:
             problems.append(f"{node_name}.{param}: {message} {at('nodes', node_name, 'params', param)}")
     if problems:
-        raise ShotError(str(path), problems)
+        raise ShotError(where_named, problems)
     for node_name, param, message in graph.warnings:
         where = at("nodes", node_name, "params", param) if param else at("nodes", node_name)
         log.warning("warning: %s%s: %s %s", node_name, f".{param}" if param else "", message, where)

@@ -43,8 +43,8 @@ from fractions import Fraction
 import numpy as np
 
 from vfxmodal.errors import ModeFileError
-from vfxmodal.graph.kinds import Mode, ModeSet
 from vfxmodal.io.atomic import atomic_write
+from vfxmodal.values import Mode, ModeSet
 
 CHANNELS = ("x.real", "x.imag", "y.real", "y.imag")
 #: the mode-file format written (1: no format attribute, no quality figures; 2: quality figures;
@@ -54,10 +54,13 @@ FORMAT = 4
 KINDS = ("mode", "operating")
 
 
-def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
+def write_modes(path: str | os.PathLike, modeset: ModeSet, *, version: str | None = None) -> None:
     """Write a mode file atomically (a temporary file in the same folder, then a rename).
 
-    Modes are sorted by frequency before writing. Raises ModeFileError for an empty set.
+    Modes are sorted by frequency before writing. ``version``: the vfxmodal release that made the
+    modes, recorded as ``vfxmodal/version`` (the applications pass ``vfxmodal.__version__``; the
+    analysis itself does not know it, so that a release changes no cached value). Raises
+    ModeFileError for an empty set.
     """
     import OpenEXR
 
@@ -84,6 +87,8 @@ def write_modes(path: str | os.PathLike, modeset: ModeSet) -> None:
         }
         if m.kind not in KINDS:
             raise ModeFileError(f"{path}: mode {i} is of kind {m.kind!r}, expected one of {', '.join(KINDS)}")
+        if version is not None:
+            header["vfxmodal/version"] = str(version)
         if modeset.roi:
             header["vfxmodal/roi"] = str(modeset.roi)
         if modeset.objects is not None:

@@ -21,39 +21,16 @@ import cv2
 import fileseq
 import numpy as np
 
-from vfxmodal.errors import ParameterError, PlateError
+from vfxmodal.errors import ParameterError, PlateError, renamed
 from vfxmodal.io.sequence import as_pattern, files_on_disk, is_pattern
 from vfxmodal.math.colour import linear_to_srgb, srgb8_to_linear
+from vfxmodal.values import Roi
 
 log = logging.getLogger("vfxmodal")
 
 VIDEO_EXTENSIONS = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm", ".mxf"}
 IMAGE_EXTENSIONS = {".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".dpx", ".bmp"}
 _LUMA = np.array([0.0722, 0.7152, 0.2126], np.float32)  # Rec. 709 weights in OpenCV's BGR order
-
-
-@dataclass(frozen=True)
-class Roi:
-    """A region of interest in source-plate pixels: left, top, width, height."""
-
-    x: int
-    y: int
-    w: int
-    h: int
-
-    @classmethod
-    def parse(cls, text: str | tuple[int, int, int, int] | list[int]) -> Roi:
-        """Parse ``"X,Y,W,H"`` (or a 4-sequence) into a :class:`Roi`."""
-        try:
-            parts = [int(v) for v in (text.replace(" ", "").split(",") if isinstance(text, str) else text)]
-        except (TypeError, ValueError):
-            parts = []
-        if len(parts) != 4 or parts[2] <= 0 or parts[3] <= 0 or parts[0] < 0 or parts[1] < 0:
-            raise ParameterError(f"roi: expected X,Y,W,H with W,H > 0 and X,Y >= 0, got {text!r}")
-        return cls(*parts)
-
-    def __str__(self) -> str:
-        return f"{self.x},{self.y},{self.w},{self.h}"
 
 
 def rational_fps(fps: float) -> Fraction:
@@ -91,8 +68,9 @@ class Plate:
     fps : float, optional
         The capture frame rate in Hz. Overrides the container's rate; required for image sequences.
         High-speed footage is usually wrapped at a playback rate, so give the capture rate here.
-    frames : str or (int, int), optional
-        Inclusive range of frame numbers to read, e.g. ``"1001-1100"``.
+    frame_range : str or (int, int), optional
+        Inclusive range of frame numbers to read, e.g. ``"1001-1100"`` (``frames=`` is its old
+        spelling, still accepted with a warning).
     roi : Roi or str, optional
         Region of interest ``X,Y,W,H`` in source pixels, applied before downscaling.
     downscale : float
@@ -103,11 +81,16 @@ class Plate:
         self,
         path: str | os.PathLike,
         fps: float | None = None,
-        frames: str | tuple[int, int] | None = None,
+        frame_range: str | tuple[int, int] | None = None,
         roi: Roi | str | None = None,
         downscale: float = 1.0,
+        *,
+        frames: str | tuple[int, int] | None = None,
     ) -> None:
         self.path = os.fspath(path)
+        if frames is not None:
+            renamed("Plate(frames=...)", "Plate(frame_range=...)")
+            frame_range = frames if frame_range is None else frame_range
         if fps is not None and not (np.isfinite(fps) and fps > 0):
             raise ParameterError(f"fps: expected a positive frame rate in Hz, got {fps!r}")
         if not (np.isfinite(downscale) and downscale >= 1):
@@ -142,7 +125,7 @@ class Plate:
             )
         else:
             raise PlateError(f"{self.path}: an image sequence carries no frame rate; pass --fps HZ")
-        self._apply_range(parse_frame_range(frames) if not isinstance(frames, tuple) else frames)
+        self._apply_range(parse_frame_range(frame_range) if not isinstance(frame_range, tuple) else frame_range)
         self._check_roi()
         w, h = (self.roi.w, self.roi.h) if self.roi else (self.source_width, self.source_height)
         self.width = max(1, round(w / self.downscale))
@@ -244,9 +227,15 @@ class Plate:
 
     # --- reading -----------------------------------------------------------------------------
     @property
-    def frames(self) -> int:
+    def frame_count(self) -> int:
         """Number of frames that will be read."""
         return len(self.frame_numbers)
+
+    @property
+    def frames(self) -> int:
+        """The old name of :attr:`frame_count` (warns)."""
+        renamed("Plate.frames", "Plate.frame_count")
+        return self.frame_count
 
     @property
     def first_frame(self) -> int:
@@ -354,7 +343,7 @@ class Plate:
         extra = f", roi {self.roi}" if self.roi else ""
         extra += f", downscale {self.downscale:g}" if self.downscale != 1 else ""
         return (
-            f"{self.path}: {self.frames} frames {self.frame_numbers[0]}-{self.frame_numbers[-1]}, "
+            f"{self.path}: {self.frame_count} frames {self.frame_numbers[0]}-{self.frame_numbers[-1]}, "
             f"{self.width}x{self.height}{extra}, {self.fps:g} fps ({self.fps_source})"
         )
 
@@ -387,3 +376,42 @@ def _read_exr(fname: str) -> np.ndarray:
     else:
         raise PlateError(f"{fname}: no R,G,B or Y channels (found {', '.join(sorted(ch))})")
     return img
+
+
+@dataclass
+class Clip:
+    """A plate in the graph: frame ``f`` of the shot is plate frame ``f − offset``.
+
+    The plate is opened once per clip and kept (a video reader seeks from the nearest keyframe).
+    """
+
+    path: str
+    fps: float | None
+    offset: int
+    colorspace: str
+
+    def plate(self, frame_range: str | None = None) -> Plate:
+        """The plate, opened (a fresh reader limited to ``frame_range`` when given)."""
+        if frame_range is not None:
+            return Plate(self.path, fps=self.fps, frame_range=frame_range)
+        if getattr(self, "_plate", None) is None:
+            self._plate = Plate(self.path, fps=self.fps)
+        return self._plate
+
+    def plate_frame(self, shot_frame: int) -> int:
+        """The plate frame under a shot frame (``shot_frame − offset``), held at the plate's first and
+        last frames beyond them, as a Read node holds."""
+        numbers = self.plate().frame_numbers
+        return min(max(shot_frame - self.offset, numbers[0]), numbers[-1])
+
+    def facts(self) -> dict:
+        """What validation needs to know of the plate: ``fps``, ``frames`` (first, last), ``size``
+        (width, height) and ``offset``."""
+        plate = self.plate()
+        first, last = plate.frame_numbers[0], plate.frame_numbers[-1]
+        return {"fps": plate.fps, "frames": (first, last), "size": (plate.width, plate.height), "offset": self.offset}
+
+    def rgba(self, plate_frame: int) -> np.ndarray:
+        """One plate frame as scene-linear premultiplied RGBA float32 (H, W, 4), alpha 1."""
+        rgb = self.plate().read_linear_rgb(plate_frame, self.colorspace)
+        return np.dstack([rgb, np.ones(rgb.shape[:2], np.float32)])

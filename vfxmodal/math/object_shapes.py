@@ -1,6 +1,6 @@
 """Mode shapes at the plate's own resolution, and the matte of the object they move.
 
-The mode bank (:func:`vfxmodal.math.extract.compute_mode_bank`) measures motion smoothed over σ
+The mode bank (:func:`vfxmodal.analysis.compute_mode_bank`) measures motion smoothed over σ
 (3 % of the frame) on a decimated grid: enough to find the modes and fit their poles, but a shape
 read from it is the object's motion smeared over σ, and where the background has no texture the
 contrast-weighted filter carries the object's motion across it (on the real 32 Hz fork, 57 % of the

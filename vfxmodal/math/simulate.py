@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg
 
-from vfxmodal.graph.kinds import ForceSource, Trajectory
+from vfxmodal.values import ForceSource, Trajectory
 
 
 def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0) -> tuple[np.ndarray, np.ndarray]:

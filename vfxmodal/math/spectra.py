@@ -203,6 +203,18 @@ def floor_at(medians: np.ndarray, frames: int, k: int) -> np.ndarray:
     return _interpolate_floor(medians, frames, np.array([k]))[0]
 
 
+def noise_floor(bank, frequency: float) -> np.ndarray:
+    """Each pixel's noise power at ``frequency`` in the units of :func:`dft_at` (px², both components)
+    of a :class:`~vfxmodal.values.ModeBank`.
+
+    The multitaper floor (unit-energy tapers) is scaled by 4·Σw²/(Σw)², the ratio of the analysis
+    window's noise gain to its amplitude calibration.
+    """
+    row = floor_at(bank.floor, bank.frame_count, int(round(frequency / bank.resolution)))
+    win = window(bank.frame_count)
+    return row * np.float32(4 * (win**2).sum() / win.sum() ** 2)
+
+
 #: longest stretch of frames the detection spectrum transforms at once: a longer clip averages
 #: half-overlapping segments of this length (Welch), so that a lightly damped mode driven at random
 #: stands as one smooth peak instead of a ragged crown of noise maxima across its resonance

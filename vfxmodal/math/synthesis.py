@@ -16,8 +16,7 @@ import numba
 import numpy as np
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.graph.kinds import ModeSet
-from vfxmodal.io.plate import Roi
+from vfxmodal.values import ModeSet, Roi
 
 #: displacement values per block of the basis (pixels × 2)
 BLOCK = 2048

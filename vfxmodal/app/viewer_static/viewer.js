@@ -9,7 +9,7 @@
 
 const $ = (id) => document.getElementById(id);
 const MAX_MODES = 64;
-const CONTACT_RADIUS = 6; // as vfxmodal.math.synthesis.CONTACT_RADIUS
+let CONTACT_RADIUS = 6; // the server's (vfxmodal.math.synthesis.CONTACT_RADIUS), from /api/session
 const DRAG_THRESHOLD = 2; // px of the image before a press becomes a pull
 
 // ---------------------------------------------------------------------------------------------
@@ -741,6 +741,7 @@ async function start() {
   }
   V.spectrum = await getJSON("/api/spectrum");
   V.W = V.info.width; V.H = V.info.height;
+  CONTACT_RADIUS = V.info.contactRadius;
   $("source").textContent = `${V.info.source} · ${V.info.kind} · ${V.info.fps} fps${V.info.frames ? ` · ${V.info.frames} frames` : ""}`;
   if (!V.info.spectrum) $("spectrum-help").textContent = "a mode file: its modes only (open the plate or a shot for the spectrum)";
   const blob = await (await fetch("/api/rest.png")).blob();
@@ -803,7 +804,8 @@ async function start() {
 
 // the page's own API, for scripts and tests
 window.vfx = {
-  ready: false, V, poke, control, stepMatrix, shapeImage, showFrequency, saveModes, addMode, removeMode, contact,
+  ready: false, V, poke, control, stepMatrix, pulledState, shapeImage, showFrequency, saveModes, addMode, removeMode, contact,
+  contactRadius: () => CONTACT_RADIUS,
   async loadTake(path) { return getJSON(`/api/take?path=${encodeURIComponent(path)}`); },
   async saveTake(take) { return postJSON("/api/take", take); },
   renderFrames(take, frames) {

@@ -11,7 +11,7 @@ object; in a fifth of the moving scenes a running machine beside the bars (a blo
 ellipse at a steady speed: an operating shape, its pixels out of phase); and, now and then, a still
 scene where nothing moves.
 
-:func:`score` compares what :func:`~vfxmodal.math.extract.extract_modes` found with the truth:
+:func:`score` compares what :func:`~vfxmodal.analysis.extract_modes` found with the truth:
 which true modes (of at least :data:`COUNTED_PX` px) were found, which found modes are not modes of
 anything, the frequency error in % and in bins, the MAC of each shape with the truth, the share of
 its energy off every object, whether its damping bound contains the truth, and the same
@@ -27,8 +27,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from vfxmodal.io.synthetic_plates import write_video
 from vfxmodal.math.shapes import mac, rotate_to_real
-from vfxmodal.math.synthetic import Bar, Machine, SyntheticScene, _bar_alpha, coverage, grown, write_video
+from vfxmodal.math.synthetic import Bar, Machine, SyntheticScene, _bar_alpha, coverage, grown
 
 #: true modes whose peak displacement is below this (px) are not counted as missed when not found
 COUNTED_PX = 0.1
@@ -430,9 +431,9 @@ def badness(result: dict) -> tuple:
 def run_scene(drawn: FamilyScene, folder: str | os.PathLike, *, count: int = 10) -> dict:
     """Encode, analyse as a user would (default settings, ``count`` modes, the scene's masks) and
     score one drawn scene."""
+    from vfxmodal.analysis import extract_modes
     from vfxmodal.errors import SelectionError
     from vfxmodal.io.plate import Plate
-    from vfxmodal.math.extract import extract_modes
 
     path = drawn.write(folder)
     try:
