@@ -28,7 +28,11 @@ class Simulate(NodeType):
         "the motion vectors of the first and last frames. time_scale is simulated seconds per second of "
         "playback: 24/1000 plays a 1000 fps capture in slow motion at 24 fps."
     )
-    inputs = {"modes": Input("modes", "the modal basis"), "forces": Input("forces", "force tracks", True, True)}
+    inputs = {
+        "modes": Input("modes", "the modal basis"),
+        "forces": Input("forces", "force tracks", True, True),
+        "motion": Input("state", "motion the forces act on top of (a plate_motion: the filmed motion)", True),
+    }
     params = {
         "time_scale": Param("float", 1.0, "simulated time per playback time", min=0, above=True),
         "mass": Param("floats", 1.0, "modal mass: one value or one per mode", min=0, above=True),
@@ -93,7 +97,29 @@ class Simulate(NodeType):
             scale,
         )
         rest = np.zeros((1, *traj.state.shape[1:]))
-        return Trajectory([frames[0] - 1, *traj.frames], np.concatenate([rest, traj.state]), traj.omega)
+        out = Trajectory([frames[0] - 1, *traj.frames], np.concatenate([rest, traj.state]), traj.omega)
+        motion = ctx.input("motion")
+        return out if motion is None else superposed(out, motion)
+
+
+def superposed(simulated: Trajectory, motion: Trajectory) -> Trajectory:
+    """The simulated motion added to another (the system is linear): q = q_sim + q_motion at each of the
+    simulated frames, as a state of the simulation's frequencies; a frame the other lacks adds nothing."""
+    if motion.state.shape[1] != simulated.state.shape[1]:
+        raise ParameterError(
+            f"motion: it has {motion.state.shape[1]} modes and the modes {simulated.state.shape[1]}: "
+            "give a plate_motion of the same modes"
+        )
+
+    def coordinates(traj: Trajectory) -> np.ndarray:
+        return traj.state[:, :, 0] - 1j * traj.state[:, :, 1] / traj.omega[None]
+
+    theirs = dict(zip(motion.frames, coordinates(motion), strict=True))
+    zero = np.zeros(simulated.state.shape[1], complex)
+    q = coordinates(simulated) + np.stack([theirs.get(f, zero) for f in simulated.frames])
+    omega = simulated.omega
+    state = np.stack([q.real, -omega[None] * q.imag], axis=2)
+    return Trajectory(list(simulated.frames), state, omega)
 
 
 NODE = Simulate

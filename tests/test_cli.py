@@ -42,6 +42,14 @@ def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path
     verdicts = [line.split(",", 2)[2] for line in (tmp_path / "report" / "candidates.csv").read_text().splitlines()[1:]]
     assert verdicts.count("mode") == 3 and all(v == "mode" or v.startswith("not a mode: ") for v in verdicts)
     assert cv2.imread(str(tmp_path / "report" / "modes.png")).shape[1] == 3 * 360
+    # the filmed motion of each mode (px at its most moving pixel) follows the truth's coordinate
+    motion = np.loadtxt(tmp_path / "report" / "motion.csv", delimiter=",", skiprows=1)
+    assert motion.shape == (300, 4) and (tmp_path / "report" / "motion.png").stat().st_size > 10_000
+    for k, m in enumerate(summary["modes"]):
+        truth = scene.q[:, int(np.argmin(abs(scene.frequencies - m["frequency"])))]
+        corr = abs(np.corrcoef(motion[:, 1 + k], truth)[0, 1])
+        assert corr > 0.95, (m["frequency"], corr)  # measured 0.987, 0.974, 0.968 (MPEG-4, noise)
+    assert "prediction check: " in res.stderr
     # the object's matte beside the mode file: the bar (not the mask's every pixel), given back with --mask
     matte = read_mask(tmp_path / "modes.matte.png", Plate(video, fps=60))
     bar = scene.mask > 0.5

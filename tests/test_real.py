@@ -236,3 +236,57 @@ def test_the_cranes_slow_sway_is_pointed_to_not_passed_over_in_silence(real_dir,
     assert "--freqs 0.0558-0.335" in err and hint in (report / "candidates.csv").read_text()
     (mode,) = extract_modes(Plate(crane, fps=24), freqs=[(0.0558, 0.335)]).modeset.modes
     assert 0.204 - 0.112 < mode.frequency < 0.25 + 0.112 and mode.frequency_error < 0.05
+
+
+def _tine_centre(rows: np.ndarray) -> np.ndarray:
+    """x of a dark tine in each row (F, W) of luma: the centroid of its darkness under the backdrop."""
+    dark = np.clip(np.median(rows, axis=1, keepdims=True) - rows - 0.05, 0, None)
+    return (dark * np.arange(rows.shape[1])).sum(1) / dark.sum(1)
+
+
+def test_fork_magnify_scene_magnifies_the_filmed_tines_ten_times(real_dir, tmp_path, fork_cache):
+    """scenes/fork_magnify.yaml on the real clip: at gain 1 the render is the filmed plate on the tines;
+    at gain 10 a tine, located in the rendered frames themselves, swings ten times as far as in the
+    filmed frames."""
+    import OpenEXR
+
+    from vfxmodal.graph.render_loop import render
+    from vfxmodal.graph.shot import load_shot
+    from vfxmodal.math.colour import linear_to_srgb
+
+    scene = Path(__file__).resolve().parents[1] / "scenes" / "fork_magnify.yaml"
+    frames = list(range(1001, 1033))  # two cycles of 64 Hz at 1000 fps
+    plate = Plate(real_dir / "tuningfork_64hz_1000fps.mp4", fps=1000, frame_range="1-32")
+    filmed = np.stack([f for f in plate.iter_luma()])
+    y0, y1, x0, x1 = 40, 220, 240, 400  # the tines' box
+    luma = np.array([0.2126, 0.7152, 0.0722], np.float32)
+    swings = {}
+    for gain in (1, 10):
+        out = tmp_path / f"g{gain}"
+        graph = load_shot(
+            scene,
+            variables={"FOOTAGE": str(real_dir), "OUT": str(out)},
+            sets=[f"motion.gain={gain}"],
+            cache_dir=fork_cache,
+        )
+        assert not render(graph, frames=frames).failed
+        rendered = []
+        for f in frames:
+            ch = OpenEXR.File(str(out / f"fork_magnify.{f}.exr"), separate_channels=True).channels()
+            rgb = np.dstack([ch[c].pixels for c in "RGB"]).astype(np.float32)
+            rendered.append(np.clip(linear_to_srgb(rgb), 0, 1) @ luma)
+        rendered = np.stack(rendered)
+        if gain == 1:
+            mse = ((rendered - filmed)[:, y0:y1, x0:x1] ** 2).mean(axis=(1, 2))
+            psnr = 10 * np.log10(1 / mse)
+            # measured on the colour frames: worst 31.0 dB, median 35.6 dB (2026-12-20)
+            assert psnr.min() > 30 and np.median(psnr) > 34, psnr
+        swings[gain] = np.ptp(_tine_centre(rendered[:, 80, 262:342]))  # the left tine, near its top
+    film = np.ptp(_tine_centre(filmed[:, 80, 262:342]))
+    print(f"the left tine swings {film:.2f} px as filmed, {swings[1]:.2f} px at x1, {swings[10]:.2f} px at x10")
+    # measured 2.22 px filmed, 2.87 at x1, 31.3 at x10 (2026-12-20): the render at x10 moves the tine
+    # 10.9 times its x1 motion; at x1 the tine's top moves 29 % more than filmed — the shape
+    # overstates the tines' tops against their stem (it varies 2.2-3.0 px across a rigid tine; the
+    # modal filter's global scale is right, 0.99: issue 19's shapes, not this node)
+    assert 9.5 < swings[10] / swings[1] < 11.5
+    assert 0.9 < swings[1] / film < 1.4

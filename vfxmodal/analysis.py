@@ -37,6 +37,7 @@ from vfxmodal.math.extract import (
 )
 from vfxmodal.math.flow import ContrastFilter, make_flow
 from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB
+from vfxmodal.math.plate_motion import filtered_shapes, plate_coordinates
 from vfxmodal.math.pyramid import WORKERS
 from vfxmodal.progress import Progress
 from vfxmodal.values import ModeBank
@@ -254,6 +255,25 @@ def compute_mode_bank(
         flow_options=flow_options,
         timings={"setup": t_setup, **timing},
     )
+
+
+def bank_filter(bank: ModeBank) -> ContrastFilter:
+    """The contrast-weighted filter a bank's displacements went through, built again from its plate's
+    first frame and its settings (the same weights, σ and grid)."""
+    s = bank.settings
+    _, filt = _flow_and_filter(
+        bank.plate, s["method"], s["sigmaPixels"], bank.flow_options, bank.mask if bank.masked else None
+    )
+    return filt
+
+
+def filmed_motion(bank: ModeBank, modeset, *, after: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The modes' coordinates over the bank's frames (and ``after`` frames of free motion past them):
+    :func:`~vfxmodal.math.plate_motion.plate_coordinates` of the bank's displacements on the modes'
+    shapes through the bank's own filter. The modes must be of the bank's plate (its analysis frame)."""
+    shapes = filtered_shapes(modeset.stacked(), bank_filter(bank).apply)
+    dampings = np.array([m.damping for m in modeset.modes])
+    return plate_coordinates(bank.volume, bank.weights, shapes, modeset.frequencies, dampings, bank.fps, after=after)
 
 
 #: frames per distributed task: a few seconds of work, a few MB back

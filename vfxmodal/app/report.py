@@ -6,12 +6,15 @@ the x component and one for y, over a dimmed rest frame.
 
 from __future__ import annotations
 
+import logging
 import os
 
 import cv2
 import numpy as np
 
 from vfxmodal.math.extract import Analysis
+
+log = logging.getLogger("vfxmodal")
 
 
 def shape_to_rgb(component: np.ndarray, gain: float | None = None) -> np.ndarray:
@@ -129,9 +132,58 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
     plt.close(fig)
 
 
+#: the share of the clip the report's prediction check predicts from the rest
+HELD_OUT = 1 / 3
+
+
+def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[float, float]]:
+    """Each mode's filmed motion over the clip (its coordinate × its largest |φ|: px at the pixel that
+    moves most) as a PNG, with the prediction check: the last third predicted from the first two thirds
+    as the mode's free motion (its frequency and damping alone). Writes the coordinates to ``csv_path``
+    and returns (frequency, relative error of the prediction) per mode."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vfxmodal.analysis import filmed_motion
+    from vfxmodal.math.plate_motion import predicted
+
+    bank, modes = analysis.bank, analysis.modeset.modes
+    q, offset = filmed_motion(bank, analysis.modeset)
+    peak = np.array([float(np.abs(m.shape).max()) for m in modes])
+    px = (q + offset[None]).real * peak[None]
+    t = np.arange(len(px)) / bank.fps
+    split = int(round(len(px) * (1 - HELD_OUT)))
+    fig, axes = plt.subplots(len(modes), 1, figsize=(10, 1.9 * len(modes) + 0.6), dpi=110, sharex=True, squeeze=False)
+    errors = []
+    for k, (mode, ax) in enumerate(zip(modes, axes[:, 0], strict=True)):
+        guess, err = predicted(px[:, k], mode.frequency, mode.damping, bank.fps, split=split)
+        errors.append((mode.frequency, err))
+        ax.plot(t, px[:, k], lw=0.6, color="#2b6cb0", label="filmed")
+        ax.plot(t[split:], guess, lw=0.6, color="#c53030", ls="--", label="predicted from the first two thirds")
+        ax.axvline(t[split], color="#718096", lw=0.6)
+        ax.set_ylabel("px")
+        ax.set_title(
+            f"{_kind(mode)} {k}: {mode.frequency:.4g} Hz — the last third predicted within {100 * err:.0f} % (RMS)",
+            fontsize=9,
+        )
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s), at the pixel each mode moves most")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    header = "time_s," + ",".join(f"mode_{k}_px" for k in range(len(modes)))
+    np.savetxt(csv_path, np.column_stack([t, px]), delimiter=",", header=header, comments="", fmt="%.7g")
+    return errors
+
+
 def write_report(analysis: Analysis, folder: str) -> list[str]:
     """Write ``spectrum.png``, ``spectrum.csv``, ``candidates.csv`` (each mode and operating shape
-    found, every candidate peak dropped and why) and ``modes.png`` into ``folder``; returns the paths.
+    found, every candidate peak dropped and why), ``modes.png`` and ``motion.png`` / ``motion.csv``
+    (the filmed motion of each mode and the prediction check, :func:`motion_plot`) into ``folder``;
+    returns the paths.
     With no mode found (``modeset`` None) there is no ``modes.png``: the spectrum and the candidates
     say what the plate holds."""
     os.makedirs(folder, exist_ok=True)
@@ -161,4 +213,9 @@ def write_report(analysis: Analysis, folder: str) -> list[str]:
     sheet = os.path.join(folder, "modes.png")
     rest = analysis.bank.plate.read_rgb()
     cv2.imwrite(sheet, cv2.cvtColor(contact_sheet(analysis, rest), cv2.COLOR_RGB2BGR))
-    return [spec_png, csv, cands, sheet]
+    motion, motion_csv = os.path.join(folder, "motion.png"), os.path.join(folder, "motion.csv")
+    for freq, err in motion_plot(analysis, motion, motion_csv):
+        log.info(
+            "prediction check: %.5g Hz, the last third of the clip predicted within %.0f %% (RMS)", freq, 100 * err
+        )
+    return [spec_png, csv, cands, sheet, motion, motion_csv]

@@ -1,0 +1,65 @@
+"""plate_motion: the filmed motion of the object in its modes, as a state a warp renders: magnified,
+calmed, held at rest or carried on past the plate's last frame."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vfxmodal.analysis import filmed_motion
+from vfxmodal.errors import ParameterError
+from vfxmodal.graph import Input, NodeType, Param
+from vfxmodal.values import Trajectory
+
+
+class PlateMotion(NodeType):
+    op = "plate_motion"
+    doc = (
+        "The object's filmed motion in the modes (each mode's coordinate over the plate, read from the mode "
+        "bank's displacements by the modal filter), scaled per mode by gain: 1 the plate's own "
+        "motion, 10 magnified ten times, 0 the object held still at its mean position. Past the plate's last "
+        "frame the modes ring on freely at their frequency and damping. A warp renders it; a simulate with "
+        "it as its motion input adds forces on top."
+    )
+    inputs = {
+        "bank": Input("bank", "the mode bank the modes were measured from"),
+        "modes": Input("modes", "the modal basis (of that bank)"),
+        "plate": Input("clip", "the plate (its offset maps shot frames to plate frames)"),
+    }
+    params = {
+        "gain": Param("floats", 1.0, "gain on the filmed motion: one value or one per mode", min=0, max=1000),
+    }
+    output = "state"
+    reads_shot = True
+
+    def check(self, chk):
+        count = chk.facts("modes").get("count")
+        gain = chk.params["gain"]
+        if count is not None and isinstance(gain, list) and len(gain) not in (1, count):
+            chk.problem("gain", f"expected one value or {count} (one per mode), got {len(gain)}")
+
+    def compute(self, ctx):
+        bank, modeset, clip = ctx.input("bank"), ctx.input("modes"), ctx.input("plate")
+        k = len(modeset.modes)
+        if modeset.shape != bank.mask.shape:
+            raise ParameterError(
+                f"the modes are {modeset.shape[1]}x{modeset.shape[0]} and the bank's plate "
+                f"{bank.mask.shape[1]}x{bank.mask.shape[0]}: give the modes measured from this bank"
+            )
+        gain = np.atleast_1d(np.asarray(ctx.value("gain"), float))
+        if gain.size not in (1, k):
+            raise ParameterError(f"gain: expected one value or {k} (one per mode), got {gain.size}")
+        gain = np.broadcast_to(gain, (k,))
+        first = bank.plate.frame_numbers[0]
+        # one frame either side of the shot, as simulate gives (the motion vectors of its ends)
+        frames = list(range(ctx.shot.frames[0] - 1, ctx.shot.frames[-1] + 2))
+        index = np.maximum(np.array(frames) - clip.offset - first, 0)
+        after = max(0, int(index.max()) - bank.frame_count + 1)
+        q, offset = filmed_motion(bank, modeset, after=after)
+        c = q[index] * gain[None] + offset[None]
+        dampings = np.array([m.damping for m in modeset.modes])
+        omega = 2 * np.pi * modeset.frequencies / np.sqrt(1 - np.clip(dampings, 0, 0.999) ** 2)
+        state = np.stack([c.real, -omega[None] * c.imag], axis=2)
+        return Trajectory(frames, state, omega)
+
+
+NODE = PlateMotion
