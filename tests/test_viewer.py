@@ -267,6 +267,29 @@ def test_the_page_pulls_exactly_as_simulate(page):
     assert page.evaluate("window.vfx.contactRadius()") == CONTACT_RADIUS
 
 
+def test_the_page_adds_the_filmed_motion_as_the_graph_reads_it(page, viewer):
+    """With "filmed motion" on, the page's coefficients at each live frame are the plate_motion of the
+    selected modes (looped, at the simulation's time scale) times the gain; the server gives them as
+    analysis.filmed_motion computes them."""
+    from vfxmodal.analysis import filmed_motion
+
+    session, _ = viewer
+    ids = page.evaluate("window.vfx.V.selected")
+    page.evaluate("window.vfx.filmed.set(true, 10)")
+    q, offset = filmed_motion(session.bank, session.modeset(ids))
+    c = q + offset[None]
+    scale = page.evaluate("window.vfx.control.timeScale() * window.vfx.V.info.fps / window.vfx.control.fps()")
+    frames = len(c)
+    for n in (0, 7, 100, frames + 3):
+        js = np.array(page.evaluate(f"Array.from(window.vfx.filmed.at({n}))"))[: 2 * len(ids)].reshape(-1, 2)
+        p = int(np.floor(n * scale)) % frames
+        np.testing.assert_allclose(js[:, 0], 10 * c[p].real, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(js[:, 1], -10 * c[p].imag, rtol=1e-5, atol=1e-6)
+    assert np.abs(c.real).max() > 0.1  # the demo bar rings: there is motion to add
+    page.evaluate("window.vfx.filmed.set(false)")
+    assert not any(page.evaluate("Array.from(window.vfx.filmed.at(7))"))
+
+
 def test_bad_requests_get_a_clear_4xx(viewer):
     session, url = viewer
     status, body = _get(url + "api/take?path=/etc/passwd")
@@ -281,6 +304,10 @@ def test_bad_requests_get_a_clear_4xx(viewer):
     assert status == 400 and "expected a number" in body["error"]
     status, body = _get(url + "api/shape/999")
     assert status == 404 and "no such mode" in body["error"]
+    status, body = _get(url + "api/motion?modes=1,x")
+    assert status == 400 and "expected mode ids" in body["error"]
+    status, body = _get(url + "api/motion?modes=")
+    assert status == 400 and "select at least one mode" in body["error"]
     req = urllib.request.Request(url + "api/take", data=b'{"sources": [{"kind": "pull"}], "frames": 10}', method="POST")
     try:
         urllib.request.urlopen(req)

@@ -251,6 +251,24 @@ class Session:
         modes = [self.candidate(i).mode for i in ids]
         return ModeSet(modes, self.fps_fraction, None, 1.0, dict(self.attributes))
 
+    def motion(self, ids: list[int]) -> bytes:
+        """The filmed motion of the given modes over the analysed frames, as the page's coefficients:
+        float32 (T, K, 2) of Re(q + offset) and −Im(q + offset) (:func:`vfxmodal.analysis.filmed_motion`),
+        so that Σ Re(φ)·c₀ + Im(φ)·c₁ is the filmed displacement."""
+        if self.bank is None:
+            raise RequestError(404, "motion: a mode file holds no filmed motion; open the plate or a shot")
+        if not ids:
+            raise RequestError(400, "motion: select at least one mode")
+        from vfxmodal.analysis import filmed_motion
+
+        modeset = self.modeset(ids)
+        if modeset.shape != self.bank.mask.shape:
+            raise RequestError(400, "motion: these modes are not of the analysed plate's frame")
+        with self.lock:
+            q, offset = filmed_motion(self.bank, modeset)
+        c = q + offset[None]
+        return np.ascontiguousarray(np.stack([c.real, -c.imag], axis=2), np.float32).tobytes()
+
     def info(self) -> dict:
         from vfxmodal.math.synthesis import CONTACT_RADIUS
 
@@ -733,6 +751,21 @@ def make_app(session: Session):
             headers={"X-Shape": f"{h},{w},4", "X-Dtype": "float16"},
         )
 
+    async def motion(request):
+        text = request.query.get("modes", "")
+        try:
+            ids = [int(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise RequestError(400, f"modes: expected mode ids like 1,2,3, got {text!r}") from None
+        for i in ids:
+            session.candidate(i)  # the 404
+        body = await run(session.motion, ids)
+        return web.Response(
+            body=body,
+            content_type="application/octet-stream",
+            headers={"X-Shape": f"{len(body) // (8 * len(ids))},{len(ids)},2", "X-Dtype": "float32"},
+        )
+
     async def body_json(request) -> dict:
         if request.content_length is not None and request.content_length > MAX_BODY:
             raise RequestError(413, f"request body of {request.content_length} bytes; at most {MAX_BODY}")
@@ -771,6 +804,7 @@ def make_app(session: Session):
     app.router.add_get("/api/support.png", support)
     app.router.add_get("/api/mode", mode)
     app.router.add_get("/api/shape/{id}", shape)
+    app.router.add_get("/api/motion", motion)
     app.router.add_post("/api/save", save)
     app.router.add_post("/api/take", take_post)
     app.router.add_get("/api/take", take_get)

@@ -254,6 +254,7 @@ function setSelection(ids) {
   $("saved").textContent = "unsaved selection";
   poke.upload();
   drawSpectrum(); renderTable();
+  if (filmed.on) filmed.load().catch((e) => status(e.message, true));  // the new selection's motion
 }
 
 function addMode(id) {
@@ -575,6 +576,38 @@ const poke = {
 // ---------------------------------------------------------------------------------------------
 // interaction, recording and playback
 
+// the plate's own filmed motion (a plate or shot session): the selected modes' coefficients per
+// analysed frame from /api/motion, looped, played at the simulation's time scale, times a gain
+const filmed = {
+  data: null, ids: [], frames: 0, on: false, gain: 1,
+  async load() {
+    const ids = [...V.selected];
+    if (!ids.length) { this.data = null; this.ids = []; return; }
+    const r = await fetch(`/api/motion?modes=${ids.join(",")}`);
+    if (!r.ok) throw new Error((await r.json()).error);
+    this.data = new Float32Array(await r.arrayBuffer());
+    this.ids = ids; this.frames = this.data.length / (2 * ids.length);
+  },
+  async set(on, gain = this.gain) {
+    this.on = on; this.gain = +gain;
+    if (on && (!this.data || this.ids.join() !== V.selected.join())) await this.load();
+  },
+  at(n) {
+    // coefficients of the filmed motion at live frame n (zeros when off or out of date)
+    const c = new Float32Array(2 * MAX_MODES);
+    if (!this.on || !this.data || this.ids.join() !== V.selected.join()) return c;
+    const p = Math.floor((n * control.timeScale() * V.info.fps) / control.fps()) % this.frames, k = this.ids.length;
+    for (let i = 0; i < k; i++) { c[2 * i] = this.gain * this.data[2 * (p * k + i)]; c[2 * i + 1] = this.gain * this.data[2 * (p * k + i) + 1]; }
+    return c;
+  },
+  add(c, n) {
+    if (!this.on) return c;
+    const f = this.at(n);
+    for (let i = 0; i < c.length; i++) c[i] += f[i];
+    return c;
+  },
+};
+
 const control = {
   sim: null, frame: 0, t0: 0, sources: [], events: [], recording: false, take: null, playing: null,
   active: null, pointer: null, shown: null,
@@ -647,7 +680,7 @@ const control = {
     let steps = 0;
     while (this.frame <= due && steps++ < 240) {
       this.pointerFrame(this.frame);
-      this.shown = this.advance(this.frame, this.sources);
+      this.shown = filmed.add(this.advance(this.frame, this.sources), this.frame);
       this.frame++;
     }
     if (steps >= 240) this.t0 = performance.now() - (this.frame / this.fps()) * 1000; // fell behind: resync
@@ -681,7 +714,7 @@ const control = {
     const P = this.playing;
     if (!P) return;
     const due = Math.min(Math.floor(((performance.now() - P.t0) / 1000) * this.fps()), P.take.frames - 1);
-    while (P.n <= due) { this.shown = this.advance(P.n, P.take.sources); P.n++; }
+    while (P.n <= due) { this.shown = filmed.add(this.advance(P.n, P.take.sources), P.n); P.n++; }
     if (P.n >= P.take.frames) this.playing = null;
   },
   framesOf(take) {
@@ -780,6 +813,10 @@ async function start() {
       $("take-info").textContent = `wrote ${res.relative}: vfxmodal render ${res.path}`;
     } catch (e) { status(e.message, true); }
   });
+  $("filmed").disabled = $("filmed-gain").disabled = !V.info.spectrum;  // a mode file has no filmed motion
+  const setFilmed = () => filmed.set($("filmed").checked, $("filmed-gain").value).catch((e) => status(e.message, true));
+  $("filmed").addEventListener("change", setFilmed);
+  $("filmed-gain").addEventListener("input", setFilmed);
   for (const id of ["strength", "damping", "timescale"]) {
     $(id).addEventListener("input", () => {
       $(`${id}-v`).textContent = id === "timescale" ? control.timeScale() : (+$(id).value).toFixed(2);
@@ -804,7 +841,7 @@ async function start() {
 
 // the page's own API, for scripts and tests
 window.vfx = {
-  ready: false, V, poke, control, stepMatrix, pulledState, shapeImage, showFrequency, saveModes, addMode, removeMode, contact,
+  ready: false, V, poke, control, filmed, stepMatrix, pulledState, shapeImage, showFrequency, saveModes, addMode, removeMode, contact,
   contactRadius: () => CONTACT_RADIUS,
   async loadTake(path) { return getJSON(`/api/take?path=${encodeURIComponent(path)}`); },
   async saveTake(take) { return postJSON("/api/take", take); },
