@@ -55,11 +55,11 @@ class Selector(NodeType):
         fmin, fmax = _band({name: ctx.value(name) for name in ("freqs", "fmin", "fmax")})
         _, modes = select_modes(
             ctx.input("bank"),
-            fmin,
-            fmax,
-            ctx.value("count"),
-            parse_frequency_list(freqs) if freqs else None,
-            ctx.value("prominence"),
+            fmin=fmin,
+            fmax=fmax,
+            count=ctx.value("count"),
+            freqs=parse_frequency_list(freqs) if freqs else None,
+            min_prominence_db=ctx.value("prominence"),
         )
         return modes
 

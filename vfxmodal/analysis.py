@@ -325,7 +325,14 @@ def extract_modes(
     dropped: list = []
     try:
         peaks, modeset = select_modes(
-            bank, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=dropped
+            bank,
+            fmin=fmin,
+            fmax=fmax,
+            count=count,
+            freqs=freqs,
+            min_prominence_db=min_prominence_db,
+            min_separation=min_separation,
+            dropped=dropped,
         )
     except SelectionError as exc:
         err = SelectionError(f"{plate.path}: {exc}")

@@ -145,13 +145,13 @@ def check_selection(
 
 def select_peaks(
     bank: ModeBank,
+    *,
     fmin: float | None = None,
     fmax: float | None = None,
     count: int = DEFAULT_COUNT,
     freqs: list[float | tuple[float, float]] | None = None,
     min_prominence_db: float = DEFAULT_PROMINENCE_DB,
     min_separation: float | None = None,
-    *,
     dropped: list | None = None,
 ) -> list[Peak]:
     """Pick the modes and fit their frequency and damping (see :mod:`.peaks`, :mod:`.modal_fit`).
@@ -514,13 +514,13 @@ def with_objects(bank: ModeBank, masks: list[np.ndarray]) -> ModeBank:
 
 def select_modes(
     bank: ModeBank,
+    *,
     fmin: float | None = None,
     fmax: float | None = None,
     count: int = DEFAULT_COUNT,
     freqs: list[float | tuple[float, float]] | None = None,
     min_prominence_db: float = DEFAULT_PROMINENCE_DB,
     min_separation: float | None = None,
-    *,
     dropped: list | None = None,
 ) -> tuple[list[Peak], ModeSet]:
     """:func:`select_peaks` and :func:`extract_shapes` of a bank, object by object when it has several.
@@ -531,14 +531,32 @@ def select_modes(
     ``objects`` is the label image. Returns the peaks of every object in ascending frequency.
     """
     if bank.objects is None:
-        peaks = select_peaks(bank, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=dropped)
+        peaks = select_peaks(
+            bank,
+            fmin=fmin,
+            fmax=fmax,
+            count=count,
+            freqs=freqs,
+            min_prominence_db=min_prominence_db,
+            min_separation=min_separation,
+            dropped=dropped,
+        )
         return peaks, extract_shapes(bank, peaks)
     parts, all_peaks, still = [], [], []
     for i in range(1, int(bank.objects.max()) + 1):
         part = object_bank(bank, (bank.objects == i).astype(np.float32))
         mine: list = []
         try:
-            peaks = select_peaks(part, fmin, fmax, count, freqs, min_prominence_db, min_separation, dropped=mine)
+            peaks = select_peaks(
+                part,
+                fmin=fmin,
+                fmax=fmax,
+                count=count,
+                freqs=freqs,
+                min_prominence_db=min_prominence_db,
+                min_separation=min_separation,
+                dropped=mine,
+            )
         except SelectionError as exc:
             # an object that does not move is told, and the others keep their modes
             log.warning("object %d: %s", i, exc)
