@@ -8,6 +8,7 @@ import numpy as np
 from vfxmodal.analysis import filmed_motion
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
+from vfxmodal.math.plate_motion import free_damping
 from vfxmodal.values import Trajectory
 
 
@@ -56,7 +57,7 @@ class PlateMotion(NodeType):
         after = max(0, int(index.max()) - bank.frame_count + 1)
         q, offset = filmed_motion(bank, modeset, after=after)
         c = q[index] * gain[None] + offset[None]
-        dampings = np.array([m.damping for m in modeset.modes])
+        dampings = np.array([free_damping(m) for m in modeset.modes])
         omega = 2 * np.pi * modeset.frequencies / np.sqrt(1 - np.clip(dampings, 0, 0.999) ** 2)
         state = np.stack([c.real, -omega[None] * c.imag], axis=2)
         return Trajectory(frames, state, omega)

@@ -6,7 +6,7 @@ import pytest
 
 from vfxmodal.graph.shot import build_shot
 from vfxmodal.io.synthetic_plates import write_sequence
-from vfxmodal.math.plate_motion import continued, pole
+from vfxmodal.math.plate_motion import continued, free_damping, pole
 from vfxmodal.math.synthesis import ModalBasis
 from vfxmodal.math.synthetic import demo_scene
 
@@ -158,3 +158,14 @@ def test_the_object_held_still_over_the_live_plate(struck):
     )
     assert worst_object >= 40  # measured 44.0 dB: the hole fill at the bar's moving edges
     assert worst_far == 0
+
+
+def test_an_unresolved_damping_rings_on_at_its_estimate_not_its_bound():
+    from vfxmodal.values import Mode
+
+    shape = np.zeros((2, 2, 2), np.complex64)
+    assert free_damping(Mode(5.0, 0.02, shape, damping_resolved=True, damping_error=0.004)) == 0.02
+    # the file's bound is the estimate + 2 errors: the estimate is what rings on
+    assert free_damping(Mode(5.0, 0.02, shape, damping_resolved=False, damping_error=0.004)) == pytest.approx(0.012)
+    assert free_damping(Mode(5.0, 0.02, shape, damping_resolved=False, damping_error=0.02)) == 0.0
+    assert free_damping(Mode(5.0, 0.02, shape, damping_resolved=False)) == 0.02  # no error known: the value

@@ -37,7 +37,7 @@ from vfxmodal.math.extract import (
 )
 from vfxmodal.math.flow import ContrastFilter, make_flow
 from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB
-from vfxmodal.math.plate_motion import filtered_shapes, plate_coordinates
+from vfxmodal.math.plate_motion import filtered_shapes, free_damping, plate_coordinates
 from vfxmodal.math.pyramid import WORKERS
 from vfxmodal.progress import Progress
 from vfxmodal.values import ModeBank
@@ -268,11 +268,12 @@ def bank_filter(bank: ModeBank) -> ContrastFilter:
 
 
 def filmed_motion(bank: ModeBank, modeset, *, after: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """The modes' coordinates over the bank's frames (and ``after`` frames of free motion past them):
+    """The modes' coordinates over the bank's frames (and ``after`` frames of free motion past them, at
+    each mode's :func:`~vfxmodal.math.plate_motion.free_damping`):
     :func:`~vfxmodal.math.plate_motion.plate_coordinates` of the bank's displacements on the modes'
     shapes through the bank's own filter. The modes must be of the bank's plate (its analysis frame)."""
     shapes = filtered_shapes(modeset.stacked(), bank_filter(bank).apply)
-    dampings = np.array([m.damping for m in modeset.modes])
+    dampings = np.array([free_damping(m) for m in modeset.modes])
     return plate_coordinates(bank.volume, bank.weights, shapes, modeset.frequencies, dampings, bank.fps, after=after)
 
 

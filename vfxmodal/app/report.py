@@ -147,7 +147,7 @@ def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[floa
     import matplotlib.pyplot as plt
 
     from vfxmodal.analysis import filmed_motion
-    from vfxmodal.math.plate_motion import predicted
+    from vfxmodal.math.plate_motion import free_damping, predicted
 
     bank, modes = analysis.bank, analysis.modeset.modes
     q, offset = filmed_motion(bank, analysis.modeset)
@@ -158,7 +158,7 @@ def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[floa
     fig, axes = plt.subplots(len(modes), 1, figsize=(10, 1.9 * len(modes) + 0.6), dpi=110, sharex=True, squeeze=False)
     errors = []
     for k, (mode, ax) in enumerate(zip(modes, axes[:, 0], strict=True)):
-        guess, err = predicted(px[:, k], mode.frequency, mode.damping, bank.fps, split=split)
+        guess, err = predicted(px[:, k], mode.frequency, free_damping(mode), bank.fps, split=split)
         errors.append((mode.frequency, err))
         ax.plot(t, px[:, k], lw=0.6, color="#2b6cb0", label="filmed")
         ax.plot(t[split:], guess, lw=0.6, color="#c53030", ls="--", label="predicted from the first two thirds")

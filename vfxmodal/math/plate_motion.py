@@ -70,6 +70,15 @@ def raw_coordinates(volume, proj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
+def free_damping(mode) -> float:
+    """The damping ratio a mode's free motion is continued with: its measured damping, or, where the
+    clip did not resolve it and the mode file holds an upper bound (ζ + 2σ), the estimate under the
+    bound (ζ, at least 0): a bound would ring the plate down faster than anything it showed."""
+    if mode.damping_resolved or not np.isfinite(mode.damping_error):
+        return float(mode.damping)
+    return max(float(mode.damping) - 2 * float(mode.damping_error), 0.0)
+
+
 def pole(frequency: float, damping: float, fps: float) -> complex:
     """λ = exp((−ζω + iω_d)/fps): one frame of a mode's free motion (analytic), for its damped
     frequency ω_d = 2πf and damping ratio ζ < 1 (ω = ω_d/√(1−ζ²), as :mod:`vfxmodal.math.simulate` reads
