@@ -169,3 +169,27 @@ def test_an_unresolved_damping_rings_on_at_its_estimate_not_its_bound():
     assert free_damping(Mode(5.0, 0.02, shape, damping_resolved=False, damping_error=0.004)) == pytest.approx(0.012)
     assert free_damping(Mode(5.0, 0.02, shape, damping_resolved=False, damping_error=0.02)) == 0.0
     assert free_damping(Mode(5.0, 0.02, shape, damping_resolved=False)) == 0.02  # no error known: the value
+
+
+def test_a_gain_keyed_per_mode_changes_over_the_shot(struck):
+    """gain keys of one value per mode: the first mode eased from x1 to x10 over 99 frames, the others
+    as filmed; each frame is the filmed coordinates times that frame's gains."""
+    scene, pattern, folder = struck
+    keyed = {"keys": [[1001, [1, 1, 1]], [1100, [10, 1, 1]]]}
+    traj = _shot(pattern, folder, gain=keyed).evaluate("motion", 1001)
+    one = _shot(pattern, folder).evaluate("motion", 1001)
+    still = _shot(pattern, folder, gain=0).evaluate("motion", 1001)
+    for f, g in ((1001, 1.0), (1050, 1 + 9 * 49 / 99), (1100, 10.0), (1200, 10.0)):  # held after the last key
+        expected = (one.q(f) - still.q(f)) * np.array([g, 1, 1]) + still.q(f)
+        np.testing.assert_allclose(traj.q(f), expected, rtol=1e-9, atol=1e-12)
+
+
+def test_a_gain_of_the_wrong_length_is_refused_naming_the_node(struck):
+    """The selector's mode count is known once it has run: the node refuses then, with the parameter."""
+    from vfxmodal.graph import NodeError
+
+    _, pattern, folder = struck
+    graph = _shot(pattern, folder, gain={"keys": [[1001, [1, 1]], [1100, [2, 2]]]})
+    wrong = r"motion \(plate_motion\).*gain: expected one value or 3 \(one per mode\), got 2"
+    with pytest.raises(NodeError, match=wrong):
+        graph.evaluate("motion", 1001)

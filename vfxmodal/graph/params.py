@@ -30,7 +30,7 @@ class Param:
     ``choices``), vec2 ([x, y]), points (a list of [x, y]), floats (a number, or a list of numbers:
     one per mode), frames (a frame number or list of frame numbers) and frequencies (Hz and ranges:
     ``64``, ``[64, 128]``, ``'72-92'``, kept as the string ``--freqs`` takes). ``keyframe`` params also
-    accept a curve.
+    accept a curve (of numbers; of [x, y] for vec2; of either for floats).
 
     ``space`` marks a position ("point") or a direction ("direction") in plate pixels: a shot in
     ``coordinates: nuke`` gives them bottom-left, y up, pixel centres at .5, and they are converted
@@ -68,10 +68,11 @@ class Param:
             return None
         if self.keyframe and isinstance(value, dict):
             curve = Curve.parse(value)
-            want = 2 if self.type == "vec2" else 0
             size = curve.keys[0].value.size if curve.keys[0].value.ndim else 0
-            if size != want:
-                raise ParameterError(f"expected keys with {'[x, y] values' if want else 'numbers'}")
+            if self.type == "vec2" and size != 2:
+                raise ParameterError("expected keys with [x, y] values")
+            if self.type not in ("vec2", "floats") and size:
+                raise ParameterError("expected keys with numbers")
             for key in curve.keys:
                 self._constrain(key.value.tolist(), f"the key at frame {key.frame:g}: ")
             return curve
