@@ -139,14 +139,17 @@ HELD_OUT = 1 / 3
 def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[float, float]]:
     """Each mode's filmed motion over the clip (its coordinate × its largest |φ|: px at the pixel that
     moves most) as a PNG, with the prediction check: the last third predicted from the first two thirds
-    as the mode's free motion (its frequency and damping alone). Writes the coordinates to ``csv_path``
-    and returns (frequency, relative error of the prediction) per mode."""
+    alone — the mode's frequency and damping fitted on them, its state at their end — as its free
+    motion (the shapes are the whole clip's). Writes the coordinates to ``csv_path`` and returns
+    (frequency, relative error of the prediction) per mode."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from vfxmodal.analysis import filmed_motion
+    from vfxmodal.errors import SelectionError
+    from vfxmodal.math.extract import head_bank, select_peaks
     from vfxmodal.math.plate_motion import free_damping, predicted
 
     bank, modes = analysis.bank, analysis.modeset.modes
@@ -157,15 +160,24 @@ def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[floa
     split = int(round(len(px) * (1 - HELD_OUT)))
     fig, axes = plt.subplots(len(modes), 1, figsize=(10, 1.9 * len(modes) + 0.6), dpi=110, sharex=True, squeeze=False)
     errors = []
+    head = head_bank(bank, split)
     for k, (mode, ax) in enumerate(zip(modes, axes[:, 0], strict=True)):
-        guess, err = predicted(px[:, k], mode.frequency, free_damping(mode), bank.fps, split=split)
+        # the mode's frequency and damping from the first two thirds alone (a peak near the mode's)
+        half = max(3 * head.resolution, 0.02 * mode.frequency)
+        try:
+            fitted = select_peaks(head, freqs=[(mode.frequency - half, mode.frequency + half)])[0]
+        except SelectionError:
+            fitted = mode  # not found in the first part: the whole clip's (said in the title)
+        guess, err = predicted(px[:, k], fitted.frequency, free_damping(fitted), bank.fps, split=split)
         errors.append((mode.frequency, err))
         ax.plot(t, px[:, k], lw=0.6, color="#2b6cb0", label="filmed")
         ax.plot(t[split:], guess, lw=0.6, color="#c53030", ls="--", label="predicted from the first two thirds")
         ax.axvline(t[split], color="#718096", lw=0.6)
         ax.set_ylabel("px")
+        alone = "the whole clip's" if fitted is mode else f"{fitted.frequency:.4g} Hz, from the first two thirds"
         ax.set_title(
-            f"{_kind(mode)} {k}: {mode.frequency:.4g} Hz — the last third predicted within {100 * err:.0f} % (RMS)",
+            f"{_kind(mode)} {k}: {mode.frequency:.4g} Hz — the last third predicted within {100 * err:.0f} % "
+            f"(RMS) by its free motion at {alone}",
             fontsize=9,
         )
         ax.grid(alpha=0.3)

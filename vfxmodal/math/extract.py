@@ -113,6 +113,22 @@ def bank_of(
     )
 
 
+def head_bank(bank: ModeBank, frames: int) -> ModeBank:
+    """The bank of its first ``frames`` frames alone: the same pixels and weights, the spectra of those
+    frames (what an analysis of only that part of the clip would pick and fit from)."""
+    volume = bank.volume[:frames]
+    snr, floor = detection_spectrum(volume, bank.weights)
+    return dataclasses.replace(
+        bank,
+        frequencies=frequency_axis(frames, bank.fps),
+        power=power_spectrum(volume, bank.weights),
+        snr=snr,
+        floor=floor,
+        volume=volume,
+        timings={},
+    )
+
+
 def check_selection(
     fps: float,
     fmin: float | None = None,
