@@ -134,6 +134,15 @@ def test_code_fingerprints_cover_the_library_and_not_the_app():
     assert not files & {"cli.py", "demo.py", "report.py", "testing.py", "engine.py", "cache.py", "synthesis.py"}
 
 
+def test_a_plugin_taking_a_value_type_from_the_registry_depends_on_the_values(tmp_path):
+    from vfxmodal.graph.fingerprint import _closure
+
+    plugin = tmp_path / "tint.py"
+    plugin.write_text("from vfxmodal.graph.kinds import Image\nfrom vfxmodal.graph import NodeType\n")
+    files = {p.rsplit("/", 1)[-1] for p in _closure("vfxmodal_plugin_tint", str(plugin))}
+    assert files == {"tint.py", "values.py", "errors.py"}  # the kinds registry and the engine are not
+
+
 def _bank_hash(staged, monkeypatch, edited: str | None = None) -> str:
     """The mode bank's hash with the file ending in ``edited`` changed by a comment (as an edit would)."""
     from pathlib import Path

@@ -118,14 +118,15 @@ def _closure(module_name: str, path: str | None = None) -> frozenset[str]:
 
 
 def _defining_module(name: str) -> str:
-    """``name`` itself when it is a module; else, for ``package.attr``, the module that defines the
-    attribute (``vfxmodal.Plate`` → ``vfxmodal.io.plate``, through the package's facade); else
+    """``name`` itself when it is a module; else, for ``module.attr``, the module that defines the
+    attribute (``vfxmodal.Plate`` → ``vfxmodal.io.plate`` through the package's facade,
+    ``vfxmodal.graph.kinds.Image`` → ``vfxmodal.values`` through the registry's re-export); else
     ``name``."""
     if _origin(name) is not None:
         return name
     parent, _, attr = name.rpartition(".")
-    if attr.startswith("__") or not (_origin(parent) or "").endswith("__init__.py"):
-        return name  # a module's own names are reached through its imports, which are followed
+    if attr.startswith("__") or _origin(parent) is None:
+        return name
     try:
         value = getattr(importlib.import_module(parent), attr)
     except (ImportError, AttributeError):
