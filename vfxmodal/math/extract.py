@@ -546,33 +546,23 @@ def select_modes(
     a force on one leaves the others still. Its modes carry the object's label and the mode set's
     ``objects`` is the label image. Returns the peaks of every object in ascending frequency.
     """
+    picking = {
+        "fmin": fmin,
+        "fmax": fmax,
+        "count": count,
+        "freqs": freqs,
+        "min_prominence_db": min_prominence_db,
+        "min_separation": min_separation,
+    }
     if bank.objects is None:
-        peaks = select_peaks(
-            bank,
-            fmin=fmin,
-            fmax=fmax,
-            count=count,
-            freqs=freqs,
-            min_prominence_db=min_prominence_db,
-            min_separation=min_separation,
-            dropped=dropped,
-        )
+        peaks = select_peaks(bank, **picking, dropped=dropped)
         return peaks, extract_shapes(bank, peaks)
     parts, all_peaks, still = [], [], []
     for i in range(1, int(bank.objects.max()) + 1):
         part = object_bank(bank, (bank.objects == i).astype(np.float32))
         mine: list = []
         try:
-            peaks = select_peaks(
-                part,
-                fmin=fmin,
-                fmax=fmax,
-                count=count,
-                freqs=freqs,
-                min_prominence_db=min_prominence_db,
-                min_separation=min_separation,
-                dropped=mine,
-            )
+            peaks = select_peaks(part, **picking, dropped=mine)
         except SelectionError as exc:
             # an object that does not move is told, and the others keep their modes
             log.warning("object %d: %s", i, exc)
