@@ -21,10 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vfxmodal.analysis import bank_filter
+from vfxmodal.analysis import filmed_motion
 from vfxmodal.graph.shot import build_shot
 from vfxmodal.math.colour import linear_to_srgb
-from vfxmodal.math.plate_motion import filtered_shapes, free_damping, plate_coordinates
 
 #: clip, capture rate, frames, the selector's parameters, the object's box (y0, y1, x0, x1), window (s)
 CASES = {
@@ -60,9 +59,7 @@ def run(name: str, footage: Path, tmp: Path) -> None:
         f"{name}: analyses {time.perf_counter() - t0:.0f} s; modes of the first half: "
         + ", ".join(f"{m.frequency:.3f} Hz (damping {m.damping:.2g})" for m in modes.modes)
     )
-    shapes = filtered_shapes(modes.stacked(), bank_filter(bank).apply)
-    dampings = np.array([free_damping(m) for m in modes.modes])
-    q, offset = plate_coordinates(bank.volume, bank.weights, shapes, modes.frequencies, dampings, fps)
+    q, offset = filmed_motion(bank, modes)  # the first half's shapes read over the whole clip
     win = int(round(window * fps))
     for k, mode in enumerate(modes.modes):
         measured = (q + offset)[half:last, k].real
