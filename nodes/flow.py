@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import FlowSpec
 from vfxmodal.math.extract import DEFAULT_SIGMA, MIN_FRAMES
+from vfxmodal.values import Facts
 
 
 class Flow(NodeType):
@@ -42,25 +45,25 @@ class Flow(NodeType):
                 first, last = parse_frame_range(rng)
             except VfxmodalError as exc:
                 chk.problem("plate_frames", str(exc).removeprefix("frames: "))
-                return {}
-            lo, hi = plate["frames"]
+                return Facts()
+            lo, hi = plate.frame_range
             if first < lo or last > hi:
                 chk.problem("plate_frames", f"{first}-{last} is outside the plate's frames {lo}-{hi}")
-                return {}
-            return {**plate, "frames": (first, last)}
+                return Facts()
+            return replace(plate, frame_range=(first, last))
         return plate
 
     def check(self, chk):
         facts = chk.own_facts()
         if not facts:
             return
-        count = facts["frames"][1] - facts["frames"][0] + 1
+        count = facts.frame_range[1] - facts.frame_range[0] + 1
         if count < MIN_FRAMES:
             chk.problem("plate_frames", f"{count} frames; modal analysis needs at least {MIN_FRAMES}")
         if chk.params["mask"]:
             from vfxmodal.io.mask import matte_problem
 
-            problem = matte_problem(chk.params["mask"], facts["size"])
+            problem = matte_problem(chk.params["mask"], facts.size)
             if problem:
                 chk.problem("mask", problem)
 

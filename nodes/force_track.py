@@ -8,7 +8,7 @@ import scipy.ndimage as ndi
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.math.curves import Curve
-from vfxmodal.values import ForceSource
+from vfxmodal.values import Facts, ForceSource
 
 
 class ForceTrack(NodeType):
@@ -103,7 +103,7 @@ class ForceTrack(NodeType):
             point = p["point"]
             points += [k.value for k in point.keys] if isinstance(point, Curve) else [point]
         points += list(p["points"] or [])
-        return {"points": [(float(x), float(y)) for x, y in points]}
+        return Facts(points=tuple((float(x), float(y)) for x, y in points))
 
     def compute(self, ctx):
         kind = ctx.value("kind")

@@ -26,13 +26,13 @@ class Frame(NodeType):
     def check(self, chk):
         plate = chk.facts("plate")
         hold = chk.params["hold_plate_frame"]
-        if plate and hold is not None and not plate["frames"][0] <= hold <= plate["frames"][1]:
+        if plate and hold is not None and not plate.frame_range[0] <= hold <= plate.frame_range[1]:
             chk.problem(
                 "hold_plate_frame",
-                f"frame {hold} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}",
+                f"frame {hold} is outside the plate's frames {plate.frame_range[0]}-{plate.frame_range[1]}",
             )
         if plate and chk.params["matte"]:
-            _check_matte(chk, "matte", plate["size"])
+            _check_matte(chk, "matte", plate.size)
 
     def reads_frame(self, params: dict, frame: int) -> int | None:
         return params["hold_plate_frame"] if params["hold_plate_frame"] is not None else frame

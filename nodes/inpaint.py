@@ -37,10 +37,10 @@ class Inpaint(NodeType):
         if clean and chk.params["method"] != "clean":
             chk.problem("method", f"a clean input is connected but method is {chk.params['method']} (use clean)")
         frame, plate = chk.params["clean_plate_frame"], chk.facts("clean")
-        if plate and frame is not None and not plate["frames"][0] <= frame <= plate["frames"][1]:
+        if plate and frame is not None and not plate.frame_range[0] <= frame <= plate.frame_range[1]:
             chk.problem(
                 "clean_plate_frame",
-                f"frame {frame} is outside the clean plate's frames {plate['frames'][0]}-{plate['frames'][1]}",
+                f"frame {frame} is outside the clean plate's frames {plate.frame_range[0]}-{plate.frame_range[1]}",
             )
 
     def compute(self, ctx):

@@ -31,7 +31,7 @@ class ModeBankNode(NodeType):
             method=spec.method,
             sigma=spec.sigma,
             levels=spec.levels,
-            chunks=ctx.chunks,
+            run_chunks=ctx.run_chunks,
         )
         return with_objects(bank, masks)
 

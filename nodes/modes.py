@@ -5,6 +5,7 @@ from __future__ import annotations
 from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph import NodeType, Param
 from vfxmodal.io.modefile import read_mode_header, read_modes
+from vfxmodal.values import Facts
 
 
 class Modes(NodeType):
@@ -18,11 +19,13 @@ class Modes(NodeType):
             header = read_mode_header(chk.params["path"])
         except VfxmodalError as exc:
             chk.problem("path", str(exc))
-            return {}
-        facts = {"count": header["count"], "fps": float(header["fps"]), "frequencies": header["frequencies"]}
-        if header["whole_plate"]:
-            facts["size"] = header["shape"][::-1]
-        return facts
+            return Facts()
+        return Facts(
+            count=header["count"],
+            fps=float(header["fps"]),
+            frequencies=tuple(header["frequencies"]),
+            size=tuple(header["shape"][::-1]) if header["whole_plate"] else None,
+        )
 
     def compute(self, ctx):
         return read_modes(ctx.value("path"))

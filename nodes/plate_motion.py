@@ -41,7 +41,7 @@ class PlateMotion(NodeType):
     reads_shot = True
 
     def check(self, chk):
-        count = chk.facts("modes").get("count")
+        count = chk.facts("modes").count
         gain = chk.params["gain"]
         sizes = {k.value.size for k in gain.keys} if isinstance(gain, Curve) else {np.size(gain)}
         bad = [s for s in sizes if s not in (1, count)]

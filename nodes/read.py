@@ -5,6 +5,7 @@ from __future__ import annotations
 from vfxmodal.graph import NodeType, Param
 from vfxmodal.io import colorspace
 from vfxmodal.io.plate import Clip
+from vfxmodal.values import Facts
 
 
 class Read(NodeType):
@@ -35,7 +36,7 @@ class Read(NodeType):
             return Clip(p["path"], p["fps"], p["offset"], p["colorspace"]).facts()
         except VfxmodalError as exc:
             chk.problem("path", str(exc).removeprefix(f"{p['path']}: "))
-            return {}
+            return Facts()
 
     def check(self, chk):
         p = chk.params

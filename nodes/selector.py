@@ -6,6 +6,7 @@ from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.math.extract import DEFAULT_COUNT, check_selection, select_modes
 from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB, parse_frequency_list
+from vfxmodal.values import Facts
 
 
 class Selector(NodeType):
@@ -36,7 +37,7 @@ class Selector(NodeType):
         except VfxmodalError as exc:
             chk.problem("freqs", str(exc).removeprefix("freqs: "))
             return
-        fps = chk.facts("bank").get("fps")
+        fps = chk.facts("bank").fps
         fmin, fmax = _band(p)
         if freqs and (p["fmin"] is not None or p["fmax"] is not None):
             chk.warn("freqs", "the frequencies given replace the fmin/fmax band")
@@ -48,7 +49,7 @@ class Selector(NodeType):
 
     def facts(self, chk):
         bank = chk.facts("bank")
-        return {"fps": bank.get("fps"), "size": bank.get("size")}
+        return Facts(fps=bank.fps, size=bank.size)
 
     def compute(self, ctx):
         freqs = ctx.value("freqs")

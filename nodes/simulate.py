@@ -45,8 +45,8 @@ class Simulate(NodeType):
 
     def check(self, chk):
         facts = chk.facts("modes")
-        count = facts.get("count")
-        top = max(facts.get("frequencies") or [0.0])
+        count = facts.count
+        top = max(facts.frequencies or [0.0])
         shown = top * chk.params["time_scale"]  # Hz of playback
         if shown > chk.shot.fps / 2:
             chk.warn(
@@ -54,11 +54,11 @@ class Simulate(NodeType):
                 f"the {top:g} Hz mode plays at {shown:g} Hz, above half the shot's {chk.shot.fps:g} fps: it strobes "
                 f"(aliases) in the render; time_scale <= {chk.shot.fps / 2 / top:.3g} shows it",
             )
-        size = facts.get("size")
+        size = facts.size
         if size:  # the frame the modes cover (a mode bank's plate): a force outside it cannot act
             w, h = size
             for up, force in chk.all_facts("forces"):
-                bad = [(x, y) for x, y in force.get("points", []) if not (0 <= x <= w - 1 and 0 <= y <= h - 1)]
+                bad = [(x, y) for x, y in force.points or () if not (0 <= x <= w - 1 and 0 <= y <= h - 1)]
                 if bad:
                     chk.problem("forces", f"{up}: point ({bad[0][0]:g}, {bad[0][1]:g}) is outside the {w}x{h} frame")
         for name in ("mass", "damping"):

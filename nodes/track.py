@@ -55,11 +55,11 @@ class TrackNode(NodeType):
         if plate and source != "lk" and p["path"]:
             frames = chk.shot.frames
             try:  # a track file is small: read it now, so a bad one fails validation
-                read_track(p["path"], plate["size"], frames[0], p["origin"], p["units"], p["frame_base"], source)
+                read_track(p["path"], plate.size, frames[0], p["origin"], p["units"], p["frame_base"], source)
             except VfxmodalError as exc:
                 chk.problem("path", str(exc))
         if plate and source == "lk":
-            w, h = plate["size"]
+            w, h = plate.size
             for x, y in p["points"] or []:
                 if not (0 <= x < w and 0 <= y < h):
                     chk.problem("points", f"[{x:g}, {y:g}] is outside the {w}x{h} plate")

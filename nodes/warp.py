@@ -56,15 +56,15 @@ class Warp(NodeType):
 
     def check(self, chk):
         plate, rest = chk.facts("image"), chk.params["rest_plate_frame"]
-        if plate and rest is not None and not plate["frames"][0] <= rest <= plate["frames"][1]:
+        if plate and rest is not None and not plate.frame_range[0] <= rest <= plate.frame_range[1]:
             chk.problem(
                 "rest_plate_frame",
-                f"frame {rest} is outside the plate's frames {plate['frames'][0]}-{plate['frames'][1]}",
+                f"frame {rest} is outside the plate's frames {plate.frame_range[0]}-{plate.frame_range[1]}",
             )
         if plate and chk.params["matte"]:
             from vfxmodal.io.mask import matte_problem
 
-            problem = matte_problem(chk.params["matte"], plate["size"])
+            problem = matte_problem(chk.params["matte"], plate.size)
             if problem:
                 chk.problem("matte", problem)
 

@@ -38,21 +38,21 @@ def _same(a, b):
 
 
 def test_two_workers_give_the_single_process_modes(bar, single, client):
-    from vfxmodal.distributed import dask_chunks
+    from vfxmodal.distributed import dask_runner
 
     scene, path = bar
     spread = extract_modes(
-        Plate(path, fps=scene.fps), scene.mask.astype(np.float32), count=3, chunks=dask_chunks(client)
+        Plate(path, fps=scene.fps), scene.mask.astype(np.float32), count=3, run_chunks=dask_runner(client)
     )
     assert np.array_equal(spread.bank.volume, single.bank.volume)  # bit for bit, whatever the chunking
     _same(spread, single)
 
 
 def test_a_worker_killed_mid_run_does_not_change_the_result(bar, single, client):
-    from vfxmodal.distributed import dask_chunks
+    from vfxmodal.distributed import dask_runner
 
     scene, path = bar
-    run = dask_chunks(client)
+    run = dask_runner(client)
     killed = []
 
     def chunks(job, ranges):
@@ -64,7 +64,7 @@ def test_a_worker_killed_mid_run_does_not_change_the_result(bar, single, client)
                 killed.append(victim)
             yield item
 
-    spread = extract_modes(Plate(path, fps=scene.fps), scene.mask.astype(np.float32), count=3, chunks=chunks)
+    spread = extract_modes(Plate(path, fps=scene.fps), scene.mask.astype(np.float32), count=3, run_chunks=chunks)
     assert killed
     assert np.array_equal(spread.bank.volume, single.bank.volume)
     _same(spread, single)
@@ -87,7 +87,7 @@ def test_a_shots_mode_bank_runs_on_the_cluster_with_the_same_bank(bar, client, t
     the one this process computes, bit for bit, and its hash does not change."""
     import cv2
 
-    from vfxmodal.distributed import dask_chunks
+    from vfxmodal.distributed import dask_runner
     from vfxmodal.graph.kinds import Clip, FlowSpec
     from vfxmodal.testing import NodeHarness
 
@@ -97,13 +97,13 @@ def test_a_shots_mode_bank_runs_on_the_cluster_with_the_same_bank(bar, client, t
     spec = FlowSpec(Clip(path, scene.fps, 0, "srgb"), "phase", 0.03, "1-120", str(mask), None)
     here = NodeHarness("mode_bank", inputs={"flow": spec}, cache_dir=tmp_path / "a")
     there = NodeHarness("mode_bank", inputs={"flow": spec}, cache_dir=tmp_path / "b")
-    run, used = dask_chunks(client), []
+    run, used = dask_runner(client), []
 
     def chunks(job, ranges):
         used.extend(ranges)
         yield from run(job, ranges)
 
-    there.graph.chunks = chunks
+    there.graph.run_chunks = chunks
     assert there.hash() == here.hash()
     a, b = here.evaluate(), there.evaluate()
     assert used and sum(stop - start + 1 for start, stop in used) == 120

@@ -4,12 +4,16 @@ the code that computed a value is part of its key."""
 import shutil
 import textwrap
 
+import cv2
+import numpy as np
 import pytest
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import REQUIRED, GraphError, NodeError, available_ops, fingerprint, load_op
 from vfxmodal.graph import engine as graph
+from vfxmodal.io.plate import Clip
 from vfxmodal.testing import NodeHarness
+from vfxmodal.values import Facts
 
 #: required parameters of the built-ins, as a shot file would give them (files from `staged`)
 REQUIRED_PARAMS = {
@@ -210,6 +214,21 @@ def test_an_output_of_the_wrong_kind_is_an_error_naming_the_node(tmp_path, monke
     monkeypatch.setattr(graph, "_LOADED", {})
     with pytest.raises(NodeError, match=r"test: node \(liar\): returned str, but its output kind 'image' is Image"):
         NodeHarness("liar").evaluate()
+
+
+def test_facts_are_typed_and_an_untyped_answer_is_refused_naming_the_node(tmp_path, monkeypatch):
+    clip = Clip(str(tmp_path / "p.####.png"), 30, 0, "sRGB")
+    for i in range(1, 4):
+        cv2.imwrite(str(tmp_path / f"p.{i:04d}.png"), np.zeros((6, 8, 3), np.uint8))
+    facts = NodeHarness("flow", inputs={"plate": clip}, params={"plate_frames": "2-3"}).graph.facts("node")
+    assert facts == Facts(fps=30.0, frame_range=(2, 3), size=(8, 6), offset=0)
+    (tmp_path / "old.py").write_text(
+        "from vfxmodal.graph import NodeType\nclass Old(NodeType):\n    op = 'old'\n    output = 'image'\n"
+        "    def facts(self, chk):\n        return {'fps': 24}\nNODE = Old\n"
+    )
+    monkeypatch.setenv("VFXMODAL_NODE_PATH", str(tmp_path))
+    monkeypatch.setattr(graph, "_LOADED", {})
+    assert NodeHarness("old").problems() == ["node: facts returned dict, not vfxmodal.values.Facts"]
 
 
 def test_a_plugin_with_an_unknown_kind_or_a_bug_is_told_apart(tmp_path, monkeypatch):

@@ -38,7 +38,7 @@ from vfxmodal.math.extract import (
 from vfxmodal.math.flow import ContrastFilter, make_flow
 from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB
 from vfxmodal.math.plate_motion import filtered_shapes, free_damping, plate_coordinates
-from vfxmodal.math.pyramid import WORKERS
+from vfxmodal.math.pyramid import CORES
 from vfxmodal.progress import Progress
 from vfxmodal.values import ModeBank
 
@@ -49,18 +49,18 @@ DEFAULT_MEMORY_LIMIT = 512 * 2**20
 
 
 def _flow_and_filter(
-    plate: Plate, method: str, sigma_px: float, flow_options: dict, mask: np.ndarray | None, *, workers: int = WORKERS
+    plate: Plate, method: str, sigma_px: float, flow_options: dict, mask: np.ndarray | None, *, fft_threads: int = CORES
 ):
     """The displacement estimator against the plate's first frame, and its contrast-weighted filter.
 
     With a mask, the filter's weights are zero off the object: it averages the object's motion over
-    the object only and never carries it across the silhouette onto the background. ``workers`` is
+    the object only and never carries it across the silhouette onto the background. ``fft_threads`` is
     the estimator's own FFT threads.
     """
     frames = plate.iter_luma()
     reference = next(frames)
     frames.close()
-    options = {**flow_options, "workers": workers} if method == "phase" else flow_options
+    options = {**flow_options, "fft_threads": fft_threads} if method == "phase" else flow_options
     flow = make_flow(method, reference, mask=mask, **options)
     weight = flow.confidence if mask is None else flow.confidence * mask
     filt = ContrastFilter(weight, sigma_px)
@@ -153,7 +153,7 @@ def compute_mode_bank(
     levels: int | None = None,
     scales: list[int] | None = None,
     memory_limit: float = DEFAULT_MEMORY_LIMIT,
-    chunks=None,
+    run_chunks=None,
 ) -> ModeBank:
     """Pass one: displacement of every frame, filtered, and the power spectrum inside the mask.
 
@@ -172,8 +172,8 @@ def compute_mode_bank(
     memory_limit : float
         Largest displacement volume kept in memory, bytes; a larger one is kept in a temporary
         file (``TMPDIR``) and read a block at a time.
-    chunks : callable, optional
-        ``chunks(job, ranges)`` yields ``(start, fields)`` for frame ranges computed elsewhere (by
+    run_chunks : callable, optional
+        ``run_chunks(job, ranges)`` yields ``(start, fields)`` for frame ranges computed elsewhere (by
         :func:`field_chunk`, e.g. on Dask workers: :mod:`vfxmodal.distributed`); the result is the
         same as the single-process pass's, bit for bit.
     """
@@ -197,9 +197,9 @@ def compute_mode_bank(
         raise ParameterError("levels/scales apply to the phase method only")
     # phase flow measures a frame per core (its estimator is read-only once built); OpenCV's DIS
     # object is not safe to share between threads, and is parallel inside
-    threads = WORKERS if chunks is None and method == "phase" else 1
+    threads = CORES if run_chunks is None and method == "phase" else 1
     flow, filt = _flow_and_filter(
-        plate, method, sigma_px, flow_options, mask if masked else None, workers=max(1, WORKERS // threads)
+        plate, method, sigma_px, flow_options, mask if masked else None, fft_threads=max(1, CORES // threads)
     )
     grid = filt.out_shape
     t = plate.frame_count
@@ -219,7 +219,7 @@ def compute_mode_bank(
         volume = np.empty(shape, np.float32)
     t_setup = time.perf_counter() - t_start
     timing: dict = {}
-    if chunks is None:
+    if run_chunks is None:
         for i, f in _stream_fields(plate, flow, filt, f"{method} flow", timing, threads):
             volume[i] = f.reshape(2, -1)
     else:
@@ -238,7 +238,7 @@ def compute_mode_bank(
             grid,
         )
         t0 = time.perf_counter()
-        for start, fields in chunks(job, frame_ranges(plate.frame_numbers)):
+        for start, fields in run_chunks(job, frame_ranges(plate.frame_numbers)):
             volume[start - first : start - first + len(fields)] = fields
         timing["flow"] = time.perf_counter() - t0
     settings = {"method": method, "sigma": float(sigma), "sigmaPixels": float(sigma_px)}
@@ -301,7 +301,7 @@ def extract_modes(
     levels: int | None = None,
     scales: list[int] | None = None,
     memory_limit: float = DEFAULT_MEMORY_LIMIT,
-    chunks=None,
+    run_chunks=None,
 ) -> Analysis:
     """The whole analysis of a plate; see :func:`compute_mode_bank` and
     :func:`~vfxmodal.math.extract.select_peaks`.
@@ -320,7 +320,7 @@ def extract_modes(
         levels=levels,
         scales=scales,
         memory_limit=memory_limit,
-        chunks=chunks,
+        run_chunks=run_chunks,
     )
     bank = with_objects(bank, masks)
     dropped: list = []

@@ -58,8 +58,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         yield client
 
 
-def dask_chunks(client):
-    """A ``chunks`` strategy for :func:`vfxmodal.analysis.compute_mode_bank` on ``client``."""
+def dask_runner(client):
+    """A ``run_chunks`` for :func:`vfxmodal.analysis.compute_mode_bank` on ``client``."""
     distributed = _distributed()
 
     def run(job: FieldJob, ranges: list[tuple[int, int]]):

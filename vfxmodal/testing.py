@@ -26,6 +26,7 @@ from typing import Any
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Graph, Input, NodeInstance, NodeType, Param, Shot, load_op, validate
 from vfxmodal.graph.params import ENABLED
+from vfxmodal.values import Facts
 
 
 class _Given(NodeType):
@@ -37,15 +38,9 @@ class _Given(NodeType):
     def __init__(self, kind: str, value: Any, per_frame: bool) -> None:
         self.output, self.value, self.per_frame = kind, value, per_frame
 
-    def facts(self, chk) -> dict:
-        v = self.value
-        if self.output == "modes":
-            return {"count": len(v.modes), "fps": float(v.fps), "frequencies": [m.frequency for m in v.modes]}
-        if self.output == "bank":
-            return {"fps": float(v.fps)}
-        if self.output == "clip":
-            return v.facts()
-        return {}
+    def facts(self, chk) -> Facts:
+        facts = getattr(self.value, "facts", None)
+        return facts() if self.output in ("modes", "bank", "clip") and facts else Facts()
 
     def compute(self, ctx):
         return self.value

@@ -1,5 +1,5 @@
 """The values that travel between the stages: modes, mode sets, banks, trajectories, tracks, forces,
-images and regions of interest.
+images and regions of interest, and the facts validation knows of them before any is computed.
 
 Plain dataclasses of arrays and numbers, with no behaviour beyond reading their own fields: the
 floor every other layer stands on (:mod:`vfxmodal.math` computes them, :mod:`vfxmodal.io` reads and
@@ -21,6 +21,41 @@ from vfxmodal.errors import ParameterError, renamed
 if TYPE_CHECKING:  # annotations only: a bank holds the plate it was measured on and its volume
     from vfxmodal.io.plate import Plate
     from vfxmodal.io.volume import DiskVolume
+
+
+@dataclass(frozen=True)
+class Facts:
+    """What validation knows of a node's output without computing it; a field is None when unknown.
+
+    Attributes
+    ----------
+    fps : float or None
+        Capture frame rate of the plate (or of the analysis that made the modes), Hz.
+    frame_range : (int, int) or None
+        First and last plate frame, inclusive.
+    size : (int, int) or None
+        (width, height) in pixels of the frame the value covers.
+    offset : int or None
+        Shot frame minus plate frame.
+    count : int or None
+        Number of modes.
+    frequencies : tuple of float or None
+        The modes' frequencies, Hz.
+    points : tuple of (float, float) or None
+        Where a force acts, in plate pixels (every key of a curve).
+    """
+
+    fps: float | None = None
+    frame_range: tuple[int, int] | None = None
+    size: tuple[int, int] | None = None
+    offset: int | None = None
+    count: int | None = None
+    frequencies: tuple[float, ...] | None = None
+    points: tuple[tuple[float, float], ...] | None = None
+
+    def __bool__(self) -> bool:
+        """Whether anything is known."""
+        return any(getattr(self, f) is not None for f in self.__dataclass_fields__)
 
 
 @dataclass(frozen=True)
@@ -131,6 +166,16 @@ class ModeSet:
         """All shapes as one complex64 array of shape (K, H, W, 2)."""
         return np.stack([m.shape for m in self.modes])
 
+    def facts(self) -> Facts:
+        """Its count, frame rate and frequencies (the size only where the modes cover a whole plate)."""
+        whole = self.roi is None and self.downscale == 1
+        return Facts(
+            fps=float(self.fps),
+            count=len(self.modes),
+            frequencies=tuple(float(m.frequency) for m in self.modes),
+            size=self.shape[::-1] if whole and self.modes else None,
+        )
+
 
 @dataclass
 class ModeBank:
@@ -200,6 +245,10 @@ class ModeBank:
     def resolution(self) -> float:
         """Frequency resolution fps / T, Hz."""
         return self.fps / self.frame_count
+
+    def facts(self) -> Facts:
+        """Its frame rate."""
+        return Facts(fps=float(self.fps))
 
 
 @dataclass

@@ -246,9 +246,9 @@ def cmd_modes(args: argparse.Namespace) -> int:
     plate = Plate(args.plate, fps=args.fps, frame_range=args.frames, roi=args.roi, downscale=args.downscale)
     masks = [m for path in args.mask or [] for m in read_objects(path, plate)]
     mask = masks if len(masks) > 1 else masks[0] if masks else None
-    with _analysis_chunks(args) as chunks:
+    with _analysis_runner(args) as run_chunks:
         try:
-            analysis = _extract(plate, mask, args, freqs, chunks)
+            analysis = _extract(plate, mask, args, freqs, run_chunks)
         except SelectionError as exc:
             if args.report and getattr(exc, "analysis", None) is not None:
                 # nothing picked: the report still shows what the plate holds (spectrum, candidates)
@@ -301,18 +301,18 @@ def _dask_options(p: argparse.ArgumentParser) -> None:
 
 
 @contextlib.contextmanager
-def _analysis_chunks(args: argparse.Namespace):
-    """The flow's ``chunks`` strategy: a Dask cluster's (--dask-workers/--scheduler), else None (this process)."""
+def _analysis_runner(args: argparse.Namespace):
+    """Where the flow runs its frame chunks: a Dask cluster's (--dask-workers/--scheduler), else None (this process)."""
     if not (args.dask_workers or args.scheduler):
         yield None
         return
-    from vfxmodal.distributed import dask_chunks, dask_client
+    from vfxmodal.distributed import dask_client, dask_runner
 
     with dask_client(args.scheduler, args.dask_workers) as client:
-        yield dask_chunks(client)
+        yield dask_runner(client)
 
 
-def _extract(plate, mask, args: argparse.Namespace, freqs, chunks):
+def _extract(plate, mask, args: argparse.Namespace, freqs, run_chunks):
     from vfxmodal.analysis import extract_modes
 
     return extract_modes(
@@ -326,7 +326,7 @@ def _extract(plate, mask, args: argparse.Namespace, freqs, chunks):
         freqs=freqs,
         min_prominence_db=args.prominence,
         min_separation=args.separation,
-        chunks=chunks,
+        run_chunks=run_chunks,
     )
 
 
@@ -390,7 +390,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     graph = _load(args)
     frames = _frames_arg(args)
-    with _analysis_chunks(args) as graph.chunks:
+    with _analysis_runner(args) as graph.run_chunks:
         result = render(graph, frames, skip_existing=args.skip_existing)
     if args.debug:
         import traceback
@@ -416,7 +416,7 @@ def cmd_prepare(args: argparse.Namespace) -> int:
     graph = _load(args)
     names = graph.shot_level()
     first = graph.shot.frames[0]
-    with _analysis_chunks(args) as graph.chunks:
+    with _analysis_runner(args) as graph.run_chunks:
         for name in names:
             graph.evaluate(name, first)
     cached = [n for n in names if graph.nodes[n].type.persist]

@@ -37,6 +37,7 @@ from vfxmodal.graph.cache import MISSING, DiskCache, MemoryCache
 from vfxmodal.graph.fingerprint import code_fingerprint, file_fingerprint
 from vfxmodal.graph.params import PARAM_TYPES, Input, Param
 from vfxmodal.math.curves import Curve
+from vfxmodal.values import Facts
 
 log = logging.getLogger("vfxmodal")
 
@@ -90,7 +91,7 @@ class NodeType:
     def check(self, chk: Check) -> None:
         """Report problems of this node's parameters with ``chk.problem`` (cheap checks only)."""
 
-    def facts(self, chk: Check) -> dict:
+    def facts(self, chk: Check) -> Facts:
         """What validation can know of the output without computing it (frame rate, mode count...).
 
         The default passes on the facts of the first connected input.
@@ -98,7 +99,7 @@ class NodeType:
         for name in self.inputs:
             if chk.connected(name):
                 return chk.facts(name)
-        return {}
+        return Facts()
 
     def compute(self, ctx: Context) -> Any:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -235,9 +236,9 @@ class Context:
         return values[0] if values else None
 
     @property
-    def chunks(self):
-        """Where analysis measures frames (:attr:`Graph.chunks`): pass it on to ``compute_mode_bank``."""
-        return self.graph.chunks
+    def run_chunks(self):
+        """Where analysis measures frames (:attr:`Graph.run_chunks`): pass it on to ``compute_mode_bank``."""
+        return self.graph.run_chunks
 
     def input_hash(self, name: str) -> str:
         """Hash of the (first) node connected to an input, at the context frame."""
@@ -268,16 +269,16 @@ class Check:
     def connected(self, name: str) -> bool:
         return bool(self.node.inputs.get(name))
 
-    def own_facts(self) -> dict:
+    def own_facts(self) -> Facts:
         """This node's own facts (computed once; their problems are reported once)."""
         return self.graph.facts(self.node.name)
 
-    def facts(self, name: str) -> dict:
+    def facts(self, name: str) -> Facts:
         """Facts of the (first) node on input ``name`` (empty when unknown or not connected)."""
         ups = self.node.inputs.get(name) or []
-        return self.graph.facts(ups[0]) if ups else {}
+        return self.graph.facts(ups[0]) if ups else Facts()
 
-    def all_facts(self, name: str) -> list[tuple[str, dict]]:
+    def all_facts(self, name: str) -> list[tuple[str, Facts]]:
         """(node name, facts) of every node on input ``name`` (a list input: several forces)."""
         return [(up, self.graph.facts(up)) for up in self.node.inputs.get(name) or []]
 
@@ -303,14 +304,14 @@ class Graph:
         self.stats = {"computed": [], "disk_hits": [], "memory_hits": 0}
         self._memo: dict = {}
         self._per_frame: dict[str, bool] = {}
-        self._facts: dict[str, dict] = {}
+        self._facts: dict[str, Facts] = {}
         self._fact_problems: list[tuple[str, str | None, str]] = []
         #: (node, parameter, message) of what validation found legal but suspicious
         self.warnings: list[tuple[str, str | None, str]] = []
-        #: where shot-level analysis measures its frames: a ``chunks`` strategy of
-        #: :func:`vfxmodal.analysis.compute_mode_bank` (``render --workers/--scheduler``: a Dask
+        #: where shot-level analysis measures its frames: a ``run_chunks`` of
+        #: :func:`vfxmodal.analysis.compute_mode_bank` (``render --dask-workers/--scheduler``: a Dask
         #: cluster's) or None (this process). Not in any hash: the result is the same bit for bit.
-        self.chunks = None
+        self.run_chunks = None
 
     def memo(self, key: tuple, make):
         """A value derived from hashed inputs, made once per graph (e.g. a layout of the mode shapes)."""
@@ -366,20 +367,25 @@ class Graph:
         return self._per_frame[name]
 
     # validation
-    def facts(self, name: str) -> dict:
-        """What validation knows of a node's output (see :meth:`NodeType.facts`); {} when unknown."""
+    def facts(self, name: str) -> Facts:
+        """What validation knows of a node's output (see :meth:`NodeType.facts`); empty when unknown."""
         if name not in self._facts:
-            self._facts[name] = {}  # a cycle or a failure reads as "unknown"
+            self._facts[name] = Facts()  # a cycle or a failure reads as "unknown"
             node = self.nodes[name]
             if not node.enabled:  # passes its first input through
                 ups = node.inputs.get(next(iter(node.type.inputs), ""), [])
-                self._facts[name] = self.facts(ups[0]) if ups else {}
+                self._facts[name] = self.facts(ups[0]) if ups else Facts()
                 return self._facts[name]
             chk = Check(self, node, self._fact_problems)
             try:
-                self._facts[name] = node.type.facts(chk) or {}
+                facts = node.type.facts(chk)
             except VfxmodalError as exc:
                 chk.problem(None, str(exc))
+            else:
+                if isinstance(facts, Facts):
+                    self._facts[name] = facts
+                else:
+                    chk.problem(None, f"facts returned {type(facts).__name__}, not vfxmodal.values.Facts")
         return self._facts[name]
 
     # evaluation
@@ -480,7 +486,7 @@ def validate(graph: Graph) -> list[tuple[str, str | None, str]]:
                 problem = _check_path(value, decl.writes)
                 if problem:
                     problems.append((name, pname, problem))
-                    graph._facts[name] = {}  # unknown: its checks, and those reading it, would only repeat this
+                    graph._facts[name] = Facts()  # unknown: its checks, and those reading it, would only repeat this
     for name, node in graph.nodes.items():
         if not node.enabled or any(n == name for n, _, _ in problems):
             continue

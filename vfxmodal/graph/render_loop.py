@@ -41,7 +41,7 @@ class RenderResult:
 
 
 def render(
-    graph: Graph, frames: list[int] | None = None, skip_existing: bool = False, workers: int = 2
+    graph: Graph, frames: list[int] | None = None, *, skip_existing: bool = False, writer_threads: int = 2
 ) -> RenderResult:
     """Evaluate every writer of the shot at each frame and write the files.
 
@@ -52,7 +52,7 @@ def render(
         Frames to render (default: the shot's); must lie within the shot's range.
     skip_existing : bool
         Leave frames whose files all exist (complete, since writes are atomic).
-    workers : int
+    writer_threads : int
         Frames written in parallel while the next ones are computed.
     """
     shot = graph.shot
@@ -68,22 +68,22 @@ def render(
     # the analysis and the simulation once, up front: an error there is an error of every frame
     for name in graph.shot_level():
         graph.evaluate(name, frames[0])
-    with _frame_threads(workers):
-        return _render_frames(graph, frames, outputs, skip_existing, workers)
+    with _frame_threads(writer_threads):
+        return _render_frames(graph, frames, outputs, skip_existing, writer_threads)
 
 
 @contextmanager
-def _frame_threads(workers: int):
-    """While frames are written on ``workers`` threads, the per-frame kernels (numba's synthesis and
+def _frame_threads(writer_threads: int):
+    """While frames are written on ``writer_threads`` threads, the per-frame kernels (numba's synthesis and
     warp, OpenCV's inpainting) use the other cores only: on 2 cores, numba's threads and the EXR writers oversubscribed
     them (a render of the demo took 1.4x as long; see docs/performance.md). Results do not depend
     on the thread count."""
     import cv2
     import numba
 
-    from vfxmodal.math.pyramid import WORKERS
+    from vfxmodal.math.pyramid import CORES
 
-    threads = max(1, WORKERS - max(1, workers))
+    threads = max(1, CORES - max(1, writer_threads))
     before, before_cv = numba.get_num_threads(), cv2.getNumThreads()
     numba.set_num_threads(min(before, threads))
     cv2.setNumThreads(threads)  # OpenCV's inpainting and resampling too
@@ -94,7 +94,7 @@ def _frame_threads(workers: int):
         cv2.setNumThreads(before_cv)
 
 
-def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_existing: bool, workers: int):
+def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_existing: bool, writer_threads: int):
     shot = graph.shot
     result = RenderResult()
     pending: deque = deque()
@@ -121,7 +121,7 @@ def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_exi
         )
         progress.step()
 
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+    with ThreadPoolExecutor(max_workers=max(1, writer_threads)) as pool:
         for index, frame in enumerate(frames, 1):
             start = time.perf_counter()
             todo = []
@@ -145,7 +145,7 @@ def _render_frames(graph: Graph, frames: list[int], outputs: list[str], skip_exi
                 progress.step()
                 continue
             pending.append((frame, index, [pool.submit(job.run) for job in jobs], start))
-            while len(pending) > 2 * max(1, workers):
+            while len(pending) > 2 * max(1, writer_threads):
                 finish(pending.popleft())
         while pending:
             finish(pending.popleft())

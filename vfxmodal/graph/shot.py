@@ -279,7 +279,7 @@ def _from_nuke(graph: Graph, at, problems: list[str]) -> None:
     from vfxmodal.math.curves import Curve, Key
 
     reads = [n for n, node in graph.nodes.items() if node.type.op == "read"]
-    size = graph.facts(reads[0]).get("size") if reads else None
+    size = graph.facts(reads[0]).size if reads else None
     if size is None:
         problems.append(
             f"coordinates: nuke needs the plate's height: the shot has no readable read node {at('coordinates')}"

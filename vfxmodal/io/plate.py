@@ -24,7 +24,7 @@ import numpy as np
 from vfxmodal.errors import ParameterError, PlateError, renamed
 from vfxmodal.io.sequence import as_pattern, files_on_disk, is_pattern
 from vfxmodal.math.colour import linear_to_srgb, srgb8_to_linear
-from vfxmodal.values import Roi
+from vfxmodal.values import Facts, Roi
 
 log = logging.getLogger("vfxmodal")
 
@@ -404,12 +404,11 @@ class Clip:
         numbers = self.plate().frame_numbers
         return min(max(shot_frame - self.offset, numbers[0]), numbers[-1])
 
-    def facts(self) -> dict:
-        """What validation needs to know of the plate: ``fps``, ``frames`` (first, last), ``size``
-        (width, height) and ``offset``."""
+    def facts(self) -> Facts:
+        """What validation needs to know of the plate: its fps, frame range, size and offset."""
         plate = self.plate()
         first, last = plate.frame_numbers[0], plate.frame_numbers[-1]
-        return {"fps": plate.fps, "frames": (first, last), "size": (plate.width, plate.height), "offset": self.offset}
+        return Facts(fps=plate.fps, frame_range=(first, last), size=(plate.width, plate.height), offset=self.offset)
 
     def rgba(self, plate_frame: int) -> np.ndarray:
         """One plate frame as scene-linear premultiplied RGBA float32 (H, W, 4), alpha 1."""

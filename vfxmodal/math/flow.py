@@ -20,7 +20,7 @@ import numpy as np
 import scipy.fft
 
 from vfxmodal.errors import ParameterError
-from vfxmodal.math.pyramid import WORKERS, SteerablePyramid, max_levels
+from vfxmodal.math.pyramid import CORES, SteerablePyramid, max_levels
 
 TWO_PI = np.float32(2 * np.pi)
 
@@ -73,7 +73,7 @@ class PhaseFlow:
     regularization : float
         Tikhonov weight relative to the local information, so that pixels with one dominant
         orientation (edges) get the normal-flow solution instead of noise.
-    workers : int
+    fft_threads : int
         FFT threads (default: all cores).
     """
 
@@ -85,7 +85,7 @@ class PhaseFlow:
         orientations: int = 4,
         regularization: float = 1e-3,
         *,
-        workers: int = WORKERS,
+        fft_threads: int = CORES,
     ) -> None:
         reference = np.asarray(reference, np.float32)
         self.frame_shape = h, w = reference.shape
@@ -99,7 +99,7 @@ class PhaseFlow:
         self.levels = levels
         self.padded_shape = _pad_shape(h, w, levels)
         self._m = _margin(levels)
-        self.pyramid = SteerablePyramid(self.padded_shape, levels, orientations, workers=workers)
+        self.pyramid = SteerablePyramid(self.padded_shape, levels, orientations, fft_threads=fft_threads)
         spec = self.pyramid.spectrum(self._pad(reference))
         self._ref_conj, self._wx, self._wy, self._cx, self._cy, self._inv = {}, {}, {}, {}, {}, {}
         m_acc = None
@@ -134,9 +134,9 @@ class PhaseFlow:
         crop = spec[np.ix_(pyr._rows[s], pyr._cols[s])][None] * pyr.masks[s]
         kx = (2 * np.pi * np.fft.fftfreq(ws)).astype(np.float32)[None, None, :]
         ky = (2 * np.pi * np.fft.fftfreq(hs)).astype(np.float32)[None, :, None]
-        b = scipy.fft.ifft2(crop, axes=(-2, -1), workers=pyr.workers)
-        dx = scipy.fft.ifft2(crop * (1j * kx), axes=(-2, -1), workers=pyr.workers, overwrite_x=True)
-        dy = scipy.fft.ifft2(crop * (1j * ky), axes=(-2, -1), workers=pyr.workers, overwrite_x=True)
+        b = scipy.fft.ifft2(crop, axes=(-2, -1), workers=pyr.fft_threads)
+        dx = scipy.fft.ifft2(crop * (1j * kx), axes=(-2, -1), workers=pyr.fft_threads, overwrite_x=True)
+        dy = scipy.fft.ifft2(crop * (1j * ky), axes=(-2, -1), workers=pyr.fft_threads, overwrite_x=True)
         scale = np.float32(1.0 / 2**s)
         gx = (np.imag(np.conj(b) * dx) * scale).astype(np.float32)
         gy = (np.imag(np.conj(b) * dy) * scale).astype(np.float32)

@@ -18,7 +18,7 @@ import scipy.fft
 
 from vfxmodal.errors import ParameterError
 
-WORKERS = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+CORES = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
 def max_levels(shape: tuple[int, int]) -> int:
@@ -37,7 +37,7 @@ class SteerablePyramid:
         Number of band-pass scales (level 0 is the finest, centred on π/2 rad/px).
     orientations : int
         Number of orientations K (4 in the paper); the angular order is K − 1.
-    workers : int
+    fft_threads : int
         FFT threads (default: all cores; 1 when frames are measured a frame per core).
 
     Notes
@@ -45,7 +45,7 @@ class SteerablePyramid:
     The high-pass and low-pass residuals are not computed: phase-based flow does not use them.
     """
 
-    def __init__(self, shape: tuple[int, int], levels: int, orientations: int = 4, *, workers: int = WORKERS) -> None:
+    def __init__(self, shape: tuple[int, int], levels: int, orientations: int = 4, *, fft_threads: int = CORES) -> None:
         h, w = shape
         if levels < 1 or orientations < 2:
             raise ParameterError(f"pyramid: need levels >= 1 and orientations >= 2, got {levels}, {orientations}")
@@ -55,7 +55,7 @@ class SteerablePyramid:
         self.shape = (h, w)
         self.levels = levels
         self.orientations = orientations
-        self.workers = max(1, int(workers))
+        self.fft_threads = max(1, int(fft_threads))
         order = orientations - 1
         const = (2 ** (2 * order)) * factorial(order) ** 2 / (orientations * factorial(2 * order))
         gain = 2.0 * np.sqrt(const) * (-1j) ** order
@@ -90,13 +90,13 @@ class SteerablePyramid:
         """2-D FFT of a frame (H, W) as complex64."""
         if frame.shape != self.shape:
             raise ParameterError(f"pyramid: frame is {frame.shape}, pyramid was built for {self.shape}")
-        return scipy.fft.fft2(np.asarray(frame, np.float32), workers=self.workers)
+        return scipy.fft.fft2(np.asarray(frame, np.float32), workers=self.fft_threads)
 
     def band(self, spectrum: np.ndarray, level: int) -> np.ndarray:
         """All orientations of one level, complex64 of shape (K, H/2^level, W/2^level)."""
         crop = spectrum[np.ix_(self._rows[level], self._cols[level])]
         out = self.masks[level] * crop[None]
-        return scipy.fft.ifft2(out, axes=(-2, -1), workers=self.workers, overwrite_x=True)
+        return scipy.fft.ifft2(out, axes=(-2, -1), workers=self.fft_threads, overwrite_x=True)
 
     def build(self, frame: np.ndarray) -> list[np.ndarray]:
         """Every level of a frame: a list, finest first, of complex64 arrays (K, h_s, w_s)."""

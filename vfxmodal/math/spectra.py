@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft
 
-from vfxmodal.math.pyramid import WORKERS
+from vfxmodal.math.pyramid import CORES
 
 #: fraction of the clip tapered by the analysis window (half at each end)
 TAPER = 0.1
@@ -46,7 +46,7 @@ def block_pixels(frames: int, most: int) -> int:
     return max(16, min(most, BLOCK_BYTES // (frames * 2 * 4)))
 
 
-def power_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 8192) -> np.ndarray:
+def power_spectrum(volume: np.ndarray, weights: np.ndarray, *, pixel_block: int = 8192) -> np.ndarray:
     """Mask-weighted mean power spectrum of a displacement volume.
 
     Parameters
@@ -55,8 +55,8 @@ def power_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 8192) -
         T frames of C displacement components (x, y) at N pixels, px.
     weights : ndarray, shape (N,)
         Mask weight of each pixel (0 outside the object).
-    chunk : int
-        Pixels transformed at a time (bounds the temporaries to ~T × C × chunk × 8 bytes).
+    pixel_block : int
+        Pixels transformed at a time (bounds the temporaries to ~T × C × pixel_block × 8 bytes).
 
     Returns
     -------
@@ -64,17 +64,17 @@ def power_spectrum(volume: np.ndarray, weights: np.ndarray, chunk: int = 8192) -
         Σ_n w_n Σ_c |Φ_cn(f)|² / Σ_n w_n: the mean squared amplitude in px² at each frequency.
     """
     t = volume.shape[0]
-    chunk = block_pixels(t, chunk)
+    step = block_pixels(t, pixel_block)
     win = window(t).astype(np.float32)[:, None, None]
     scale = (2.0 / float(win.sum())) ** 2
     idx = np.flatnonzero(weights > 0)
     out = np.zeros(t // 2 + 1)
-    for start in range(0, len(idx), chunk):
-        sel = idx[start : start + chunk]
+    for start in range(0, len(idx), step):
+        sel = idx[start : start + step]
         block = volume[:, :, sel].astype(np.float32)
         block -= block.mean(axis=0, keepdims=True)
         block *= win
-        spec = scipy.fft.rfft(block, axis=0, workers=WORKERS)
+        spec = scipy.fft.rfft(block, axis=0, workers=CORES)
         out += (spec.real**2 + spec.imag**2).sum(axis=1) @ weights[sel].astype(np.float64)
     return out * scale / max(float(weights[idx].sum()), 1e-30)
 
@@ -249,7 +249,7 @@ def segments(frames: int, length: int = DETECTION_SEGMENT) -> list[int]:
     return starts
 
 
-def detection_spectrum(volume, weights: np.ndarray, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+def detection_spectrum(volume, weights: np.ndarray, *, pixel_block: int = 4096) -> tuple[np.ndarray, np.ndarray]:
     """Localised signal-to-noise spectrum: how far the pixels that move most at each frequency rise
     above their own noise floor.
 
@@ -284,22 +284,22 @@ def detection_spectrum(volume, weights: np.ndarray, chunk: int = 4096) -> tuple[
     starts = segments(t)
     seg = min(t, DETECTION_SEGMENT)
     f = seg // 2 + 1
-    chunk = block_pixels(t, chunk)
+    step = block_pixels(t, pixel_block)
     tapers = scipy.signal.windows.dpss(seg, TAPER_NW, TAPER_COUNT).astype(np.float32)
     edges = _floor_blocks(seg)
     idx = np.flatnonzero(weights > 0)
     k = max(1, min(len(idx), max(16, len(idx) // 500)))
     top = np.zeros((f, 0), np.float32)
     medians = np.zeros((len(edges) - 1, n), np.float32)
-    for start in range(0, len(idx), chunk):
-        sel = idx[start : start + chunk]
+    for start in range(0, len(idx), step):
+        sel = idx[start : start + step]
         block = volume[:, :, sel].astype(np.float32)
         power = np.zeros((f, len(sel)), np.float32)
         for s in starts:
             part = block[s : s + seg]  # a view: its mean is removed in place
             part -= part.mean(axis=0, keepdims=True)
             for taper in tapers:
-                spec = scipy.fft.rfft(part * taper[:, None, None], axis=0, workers=WORKERS)
+                spec = scipy.fft.rfft(part * taper[:, None, None], axis=0, workers=CORES)
                 power += (spec.real**2 + spec.imag**2).sum(axis=1)
         power /= len(tapers) * len(starts)
         med = np.stack([np.median(power[a:b], axis=0) for a, b in zip(edges[:-1], edges[1:], strict=True)])
