@@ -37,6 +37,16 @@ def test_sequence_patterns(small, form):
     assert plate.frame_numbers[0] == 1001 and plate.frame_count == scene.frames
 
 
+@pytest.mark.parametrize("options", [{}, {"roi": "10,8,64,48"}, {"downscale": 2}])
+def test_a_region_of_the_luminance_is_the_whole_frames_crop_exactly(small, options):
+    _, _, pattern = small
+    plate = Plate(pattern, fps=24, frame_range="1001-1003", **options)
+    region = (slice(3, 19), slice(5, 27))
+    parts = list(plate.iter_luma(region=region))
+    assert all(np.array_equal(w[region], p) for w, p in zip(plate.iter_luma(), parts, strict=True))
+    assert parts[0].shape == (16, 22) and parts[0].flags["C_CONTIGUOUS"]
+
+
 def test_trim_roi_and_downscale(small):
     scene, _, pattern = small
     full = next(Plate(pattern, fps=24).iter_luma())

@@ -18,8 +18,10 @@ import logging
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from vfxmodal.errors import ParameterError, PlateError, SelectionError
@@ -67,6 +69,31 @@ def _flow_and_filter(
     return flow, filt
 
 
+@contextmanager
+def _opencv_threads(n: int | None):
+    """OpenCV's own thread count set to ``n`` for a while (None: left alone). While every core
+    measures a frame, OpenCV's parallel loops inside each (resampling, DFTs) only contend for the
+    same cores: on 2 cores they tripled the system time of the fork's analysis."""
+    if n is None:
+        yield
+        return
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(n)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(before)
+
+
+def _frames_for(plate: Plate, flow):
+    """The plate's luminance frames as ``flow`` measures them, and its displacement function: an
+    estimator of a region (:class:`~vfxmodal.math.flow.RegionFlow`) gets the region only."""
+    region = getattr(flow, "region", None)
+    if region is None:
+        return plate.iter_luma(), flow.displacement
+    return plate.iter_luma(region=region), flow.region_displacement
+
+
 def _stream_fields(plate: Plate, flow, filt, label: str, timing: dict, threads: int = 1):
     """Yield (index, filtered displacement (2, h, w)) for every frame, in order.
 
@@ -78,11 +105,15 @@ def _stream_fields(plate: Plate, flow, filt, label: str, timing: dict, threads: 
     for key in ("read", "flow"):
         timing.setdefault(key, 0.0)
 
-    def measure(frame):
-        return filt.apply(flow.displacement(frame))
+    frames, displacement = _frames_for(plate, flow)
 
-    frames = plate.iter_luma()
-    with ThreadPoolExecutor(max(1, threads), thread_name_prefix="vfxmodal-flow") as pool:
+    def measure(frame):
+        return filt.apply(displacement(frame))
+
+    with (
+        _opencv_threads(1 if threads > 1 else None),
+        ThreadPoolExecutor(max(1, threads), thread_name_prefix="vfxmodal-flow") as pool,
+    ):
         pending: deque = deque()
         done = False
         i = 0
@@ -139,8 +170,9 @@ def field_chunk(job: FieldJob, start: int, stop: int) -> np.ndarray:
     flow, filt = _flow_and_filter(job.plate(), job.method, job.sigma_px, job.flow_options, job.mask)
     part = job.plate((start, stop))
     out = np.empty((part.frame_count, 2, job.grid[0] * job.grid[1]), np.float32)
-    for i, frame in enumerate(part.iter_luma()):
-        out[i] = filt.apply(flow.displacement(frame)).reshape(2, -1)
+    frames, displacement = _frames_for(part, flow)
+    for i, frame in enumerate(frames):
+        out[i] = filt.apply(displacement(frame)).reshape(2, -1)
     return out
 
 

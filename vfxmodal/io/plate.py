@@ -263,12 +263,23 @@ class Plate:
             raise PlateError(f"{fname}: frame {number}: cannot read this image")
         return img
 
-    def _prepare(self, img: np.ndarray, number: int, where: str, luma: bool = True) -> np.ndarray:
+    def _prepare(
+        self, img: np.ndarray, number: int, where: str, luma: bool = True, region: tuple[slice, slice] | None = None
+    ) -> np.ndarray:
         if img.shape[0] != self.source_height or img.shape[1] != self.source_width:
             raise PlateError(
                 f"{where}: frame {number} is {img.shape[1]}x{img.shape[0]}, but the plate is "
                 f"{self.source_width}x{self.source_height}"
             )
+        if region is not None and self.downscale != 1:
+            return np.ascontiguousarray(self._prepare(img, number, where, luma)[region])
+        # crop before converting: the same values, for the pixels kept only
+        x0, y0 = (self.roi.x, self.roi.y) if self.roi is not None else (0, 0)
+        if region is not None:
+            rows, cols = region
+            img = img[y0 + rows.start : y0 + rows.stop, x0 + cols.start : x0 + cols.stop]
+        elif self.roi is not None:
+            img = img[y0 : y0 + self.roi.h, x0 : x0 + self.roi.w]
         if img.dtype == np.uint8:
             img = img.astype(np.float32) * np.float32(1 / 255)
         elif img.dtype == np.uint16:
@@ -279,9 +290,6 @@ class Plate:
             img = img[:, :, :3]
         if luma:
             img = img @ _LUMA if img.ndim == 3 else img
-        if self.roi is not None:
-            r = self.roi
-            img = img[r.y : r.y + r.h, r.x : r.x + r.w]
         if self.downscale != 1:
             img = cv2.resize(img, (self.width, self.height), interpolation=cv2.INTER_AREA)
         return np.ascontiguousarray(img, dtype=np.float32)
@@ -293,10 +301,14 @@ class Plate:
             else:
                 yield number, self._read_sequence_frame(number), self._seq.frame(number)
 
-    def iter_luma(self) -> Iterator[np.ndarray]:
-        """Yield every frame as float32 luminance, shape (height, width), values in [0, 1]."""
+    def iter_luma(self, region: tuple[slice, slice] | None = None) -> Iterator[np.ndarray]:
+        """Yield every frame as float32 luminance, shape (height, width), values in [0, 1].
+
+        ``region`` (rows, columns of the analysis frame, steps of 1) yields that part of each frame
+        only, the same values as cropping the whole frame's (only the region is converted).
+        """
         for number, img, where in self._iter_raw():
-            yield self._prepare(img, number, where)
+            yield self._prepare(img, number, where, region=region)
 
     def read_rgb(self, number: int | None = None) -> np.ndarray:
         """One frame as float32 RGB, shape (height, width, 3), display-encoded, in [0, 1].

@@ -16,6 +16,7 @@ Displacements are in pixels of the analysed frame, x to the right and y down (im
 from __future__ import annotations
 
 import cv2
+import numba
 import numpy as np
 import scipy.fft
 
@@ -163,29 +164,79 @@ class PhaseFlow:
         if frame.shape != self.frame_shape:
             raise ParameterError(f"flow: frame is {frame.shape[::-1]}, the reference is {self.frame_shape[::-1]}")
         spec = self.pyramid.spectrum(self._pad(np.asarray(frame, np.float32)))
-        acc = None  # accumulated right-hand side (2, h_s, w_s)
-        u = None  # current estimate at the current level
+        acc = u = None  # accumulated right-hand side and current estimate (2, h_s, w_s) at this level
         for s in range(self.levels - 1, -1, -1):
             shape = self.pyramid.level_shape(s)
             if acc is not None:
-                acc = np.stack([_upsample2(c, shape) for c in acc])
-                u = np.stack([_upsample2(c, shape) for c in u])
+                acc, u = _upsample2_pair(acc, shape), _upsample2_pair(u, shape)
             if s in self.scales:
+                first = acc is None
+                if first:
+                    acc, u = np.zeros((2, *shape), np.float32), np.zeros((2, *shape), np.float32)
                 dphi = np.angle(self.pyramid.band(spec, s) * self._ref_conj[s])
-                if u is not None:
-                    # unwrap around the phase change the coarser estimate predicts
-                    pred = self._wx[s] * u[0]
-                    pred += self._wy[s] * u[1]
-                    pred += dphi  # dphi − (−ω·u): the residual to wrap
-                    dphi -= TWO_PI * np.rint(pred / TWO_PI)
-                rhs = np.stack([(self._cx[s] * dphi).sum(0), (self._cy[s] * dphi).sum(0)])
-                acc = rhs if acc is None else acc + rhs
-            if acc is not None:
+                # the phase change of every orientation, unwrapped around the change the coarser
+                # estimate predicts, into the normal equations' right-hand side; then the solve
+                u = _phase_level(
+                    dphi,
+                    self._wx[s],
+                    self._wy[s],
+                    self._cx[s],
+                    self._cy[s],
+                    u,
+                    acc,
+                    self._inv[s],
+                    not first,
+                )
+            elif acc is not None:
                 inv = self._inv[s]
                 u = -np.stack([inv[0] * acc[0] + inv[1] * acc[1], inv[1] * acc[0] + inv[2] * acc[1]])
         h, w = self.frame_shape
         m = self._m
         return np.ascontiguousarray(u[:, m : m + h, m : m + w], np.float32)
+
+
+def _upsample2_pair(pair: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Both planes of a (2, h, w) field upsampled by 2 (:func:`_upsample2`) into one new array."""
+    out = np.empty((2, *shape), np.float32)
+    m = np.array([[0.5, 0, 0], [0, 0.5, 0]], np.float64)
+    for k in range(2):
+        cv2.warpAffine(
+            pair[k],
+            m,
+            (shape[1], shape[0]),
+            dst=out[k],
+            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            borderMode=cv2.BORDER_REFLECT,
+        )
+    return out
+
+
+@numba.njit(nogil=True, cache=True)
+def _phase_level(dphi, wx, wy, cx, cy, u, acc, inv, unwrap):  # pragma: no cover - compiled
+    """One level of :meth:`PhaseFlow.displacement`, fused pixel by pixel (no temporaries).
+
+    For each pixel and orientation o: Δφ = arg(b·b̄_ref); with ``unwrap``, Δφ − 2π·rint((Δφ + ω·u)/2π)
+    (the residual around the coarser estimate u's prediction −ω·u); the right-hand side ``acc`` (2, h, w)
+    gains (Σ_o c_x Δφ, Σ_o c_y Δφ) in place, and the new estimate −M⁻¹·acc is returned.
+    """
+    n_o, h, w = dphi.shape
+    out = np.empty((2, h, w), np.float32)
+    two_pi = np.float32(2 * np.pi)
+    for o in range(n_o):
+        for i in range(h):
+            for j in range(w):
+                d = dphi[o, i, j]
+                if unwrap:
+                    pred = wx[o, i, j] * u[0, i, j] + wy[o, i, j] * u[1, i, j] + d
+                    d -= two_pi * np.float32(np.rint(pred / two_pi))
+                acc[0, i, j] += cx[o, i, j] * d
+                acc[1, i, j] += cy[o, i, j] * d
+    for i in range(h):
+        for j in range(w):
+            ax, ay = acc[0, i, j], acc[1, i, j]
+            out[0, i, j] = -(inv[0, i, j] * ax + inv[1, i, j] * ay)
+            out[1, i, j] = -(inv[1, i, j] * ax + inv[2, i, j] * ay)
+    return out
 
 
 def _inverse_2x2(m: np.ndarray, regularization: float) -> np.ndarray:
@@ -312,8 +363,12 @@ class RegionFlow:
         """Displacement (2, H, W) of ``frame``, measured on the region (see :class:`PhaseFlow`)."""
         if frame.shape != self.frame_shape:
             raise ParameterError(f"flow: frame is {frame.shape[::-1]}, the reference is {self.frame_shape[::-1]}")
+        return self.region_displacement(np.ascontiguousarray(frame[self.region]))
+
+    def region_displacement(self, part: np.ndarray) -> np.ndarray:
+        """Displacement (2, H, W) of a frame given as its region only (``frame[region]``)."""
         u = np.zeros((2, *self.frame_shape), np.float32)
-        u[(slice(None), *self.region)] = self.inner.displacement(np.ascontiguousarray(frame[self.region]))
+        u[(slice(None), *self.region)] = self.inner.displacement(part)
         return u
 
 

@@ -626,8 +626,9 @@ def object_shapes(
     Parameters
     ----------
     frames : callable
-        ``frames()`` yields every plate frame's luminance (H, W) float32, in order; called once per
-        band of rows when the projections would exceed :data:`PROJECTION_BYTES`.
+        ``frames(region=(rows, cols))`` yields that part of every plate frame's luminance, float32,
+        in order (:meth:`~vfxmodal.io.plate.Plate.iter_luma`); called once per band of rows when
+        the projections would exceed :data:`PROJECTION_BYTES`.
     q : ndarray, shape (T, K)
         The modes' coordinates over the clip (the bank's modal filter).
     fps, frequencies, resolution
@@ -652,7 +653,7 @@ def object_shapes(
     for r0 in range(0, rh, band):
         rows = slice(region[0].start + r0, region[0].start + min(rh, r0 + band))
         proj[:, r0 : r0 + (rows.stop - rows.start)] = project(
-            (np.ascontiguousarray(f[rows, region[1]]) for f in frames()), kern, (rows.stop - rows.start, rw)
+            frames(region=(rows, region[1])), kern, (rows.stop - rows.start, rw)
         )
     c, nulls = coefficients(proj, kern)
     del proj

@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from math import factorial
 
+import cv2
 import numpy as np
 import scipy.fft
 
@@ -94,9 +95,15 @@ class SteerablePyramid:
 
     def band(self, spectrum: np.ndarray, level: int) -> np.ndarray:
         """All orientations of one level, complex64 of shape (K, H/2^level, W/2^level)."""
-        crop = spectrum[np.ix_(self._rows[level], self._cols[level])]
+        crop = spectrum if level == 0 else spectrum[np.ix_(self._rows[level], self._cols[level])]
         out = self.masks[level] * crop[None]
-        return scipy.fft.ifft2(out, axes=(-2, -1), workers=self.fft_threads, overwrite_x=True)
+        # OpenCV's inverse DFT, one orientation at a time in place: 1.3-2x pocketfft's on these
+        # sizes, single-threaded, and the same to float32 rounding (2.5e-7 of the band's peak)
+        flags = cv2.DFT_INVERSE | cv2.DFT_SCALE | cv2.DFT_COMPLEX_OUTPUT
+        for plane in out:
+            view = plane.view(np.float32).reshape(*plane.shape, 2)
+            cv2.dft(view, dst=view, flags=flags)
+        return out
 
     def build(self, frame: np.ndarray) -> list[np.ndarray]:
         """Every level of a frame: a list, finest first, of complex64 arrays (K, h_s, w_s)."""
