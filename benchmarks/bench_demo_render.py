@@ -3,12 +3,15 @@
 Makes the demo's plate and mode file once (``vfxmodal demo``, untimed), then times, alternating,
 ``vfxmodal render scenes/demo.yaml`` as a fresh process (start-up, plate decoding, simulation,
 warp, inpaint, EXR RGBA half + vectors, ZIP, 2 writer threads: 180 frames of 480x270) and OpenEXR
-alone writing the same 180 frames with the same channels and compression on 2 threads.
+alone writing the same 180 frames with the same channels and compression on 2 threads. Besides the
+wall clock it reports the render's own CPU a frame: the render process's CPU time (user + system)
+minus OpenEXR's alone for the same files (issue 24 asks <= 10 ms).
 """
 
 from __future__ import annotations
 
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -34,10 +37,10 @@ def main() -> None:
             ch = OpenEXR.File(str(f), separate_channels=True).channels()
             channels.append({name: c.pixels for name, c in ch.items()})
         env = dict(os.environ, DEMO=str(demo))
-        renders, writes = [], []
+        renders, writes, render_cpu, write_cpu = [], [], [], []
         for run in range(3):
             out = Path(tmp) / f"r{run}"
-            t = time.perf_counter()
+            t, c = time.perf_counter(), _cpu(resource.RUSAGE_CHILDREN)
             subprocess.run(
                 [
                     sys.executable,
@@ -55,9 +58,10 @@ def main() -> None:
                 env=env,
             )
             renders.append(time.perf_counter() - t)
+            render_cpu.append(_cpu(resource.RUSAGE_CHILDREN) - c)
             folder = Path(tmp) / f"w{run}"
             folder.mkdir()
-            t = time.perf_counter()
+            t, c = time.perf_counter(), _cpu(resource.RUSAGE_SELF)
             with ThreadPoolExecutor(2) as pool:
                 list(
                     pool.map(
@@ -66,11 +70,21 @@ def main() -> None:
                     )
                 )
             writes.append(time.perf_counter() - t)
+            write_cpu.append(_cpu(resource.RUSAGE_SELF) - c)
         r, w = statistics.median(renders), statistics.median(writes)
         print(f"frames                         {len(frames)} of 480x270")
         print(f"vfxmodal render (whole process) {r:.2f} s  (runs: {', '.join(f'{x:.2f}' for x in renders)})")
         print(f"OpenEXR alone, 2 threads        {w:.2f} s  (runs: {', '.join(f'{x:.2f}' for x in writes)})")
         print(f"render at {w / r:.2f} of the writer's speed (issue 12 asks >= 0.85)")
+        rc, wc = statistics.median(render_cpu), statistics.median(write_cpu)
+        own = 1000 * (rc - wc) / len(frames)
+        print(f"CPU: render {rc:.2f} s, OpenEXR alone {wc:.2f} s")
+        print(f"the render's own CPU {own:.1f} ms a frame (issue 24: <= 10)")
+
+
+def _cpu(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
 
 
 if __name__ == "__main__":

@@ -317,8 +317,11 @@ class Plate:
         """
         return self._read_rgb(number, linear=False)[0]
 
-    def read_linear_rgb(self, number: int | None = None, colorspace: str = "auto") -> np.ndarray:
-        """One frame as scene-linear float32 RGB, shape (height, width, 3), for compositing.
+    def read_linear_rgb(
+        self, number: int | None = None, colorspace: str = "auto", *, alpha: bool = False
+    ) -> np.ndarray:
+        """One frame as scene-linear float32 RGB, shape (height, width, 3), for compositing; with
+        ``alpha``, RGBA (height, width, 4) with alpha 1 (made in the same pass).
 
         ``colorspace`` is the file's (see :mod:`vfxmodal.io.colorspace`): ``auto`` keeps an EXR's
         values as stored (negatives and values above 1 too) and decodes other files from sRGB;
@@ -330,12 +333,20 @@ class Plate:
         if problem:
             raise ParameterError(f"colorspace: {problem}")
         srgb8 = colorspace in ("auto", "srgb") and not self.is_exr and self.downscale == 1
-        rgb, decoded = self._read_rgb(number, linear=True, srgb8=srgb8)
-        return rgb if decoded else to_working(rgb, colorspace, exr=self.is_exr)
+        rgb, decoded = self._read_rgb(number, linear=True, srgb8=srgb8, alpha=alpha)
+        if decoded:
+            return rgb
+        if not alpha:
+            return to_working(rgb, colorspace, exr=self.is_exr)
+        rgb[:, :, :3] = to_working(np.ascontiguousarray(rgb[:, :, :3]), colorspace, exr=self.is_exr)
+        return rgb
 
-    def _read_rgb(self, number: int | None, linear: bool, srgb8: bool = False) -> tuple[np.ndarray, bool]:
-        """A frame as RGB float32, and whether it was decoded from 8-bit sRGB already (``srgb8``:
-        8-bit frames go through :func:`srgb8_to_linear`, one channel of grey before it is repeated)."""
+    def _read_rgb(
+        self, number: int | None, linear: bool, srgb8: bool = False, alpha: bool = False
+    ) -> tuple[np.ndarray, bool]:
+        """A frame as RGB float32 (RGBA with ``alpha``, alpha 1), and whether it was decoded from 8-bit
+        sRGB already (``srgb8``: 8-bit frames go through :func:`srgb8_to_linear`, one channel of grey
+        before it is repeated)."""
         number = self.first_frame if number is None else number
         if self.kind == "video":
             if not 1 <= number <= self._all_frames[-1]:
@@ -346,10 +357,12 @@ class Plate:
         decoded = srgb8 and img.dtype == np.uint8
         if decoded:
             img = srgb8_to_linear(img)
-        if img.ndim == 2:
-            img = np.repeat(img[:, :, None], 3, axis=2)
         out = self._prepare(img, number, where, luma=False)
-        return np.ascontiguousarray(out[:, :, 2::-1]), decoded
+        rgb = np.empty((*out.shape[:2], 4 if alpha else 3), np.float32)
+        rgb[:, :, :3] = out[:, :, None] if out.ndim == 2 else out[:, :, 2::-1]  # grey to all three; BGR to RGB
+        if alpha:
+            rgb[:, :, 3] = 1
+        return rgb, decoded
 
     def describe(self) -> str:
         extra = f", roi {self.roi}" if self.roi else ""
@@ -424,5 +437,4 @@ class Clip:
 
     def rgba(self, plate_frame: int) -> np.ndarray:
         """One plate frame as scene-linear premultiplied RGBA float32 (H, W, 4), alpha 1."""
-        rgb = self.plate().read_linear_rgb(plate_frame, self.colorspace)
-        return np.dstack([rgb, np.ones(rgb.shape[:2], np.float32)])
+        return self.plate().read_linear_rgb(plate_frame, self.colorspace, alpha=True)

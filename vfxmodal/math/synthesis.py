@@ -464,7 +464,17 @@ def _element(rest, d, nxt, g_next, has_next, prv, g_prev, has_prev, matte, fwd, 
             hole = holes[y, x]
             r = g = b = a = alpha = zero  # colour and matte at the source (zero in holes)
             nu = nv = pu = pv = zero  # its motion to the next frame (x, y down), to the previous
-            if not hole:
+            if not hole and fwd[y, x, 0] == zero and fwd[y, x, 1] == zero and x < w - 1 and y < h - 1:
+                # a still pixel reads itself: what the bilinear reads below give at zero weights, exactly
+                r, g, b, a = rest[y, x, 0], rest[y, x, 1], rest[y, x, 2], rest[y, x, 3]
+                if has_next:
+                    nu = nxt[y, x, 0] * g_next - d[y, x, 0]
+                    nv = nxt[y, x, 1] * g_next - d[y, x, 1]
+                if has_prev:
+                    pu = prv[y, x, 0] * g_prev - d[y, x, 0]
+                    pv = prv[y, x, 1] * g_prev - d[y, x, 1]
+                alpha = matte[y, x]
+            elif not hole:
                 sx = min(max(x - np.float64(fwd[y, x, 0]), 0.0), w - 1.0)
                 sy = min(max(y - np.float64(fwd[y, x, 1]), 0.0), h - 1.0)
                 x0, y0 = min(int(sx), w - 2), min(int(sy), h - 2)
