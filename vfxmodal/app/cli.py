@@ -589,7 +589,7 @@ def _reuse_freed_buffers() -> None:
         return
     m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
     mallopt(m_mmap_threshold, 32 << 20)
-    mallopt(m_trim_threshold, 256 << 20)
+    mallopt(m_trim_threshold, 64 << 20)
 
 
 def main(argv: list[str] | None = None) -> int:
