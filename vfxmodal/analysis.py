@@ -167,6 +167,7 @@ def field_chunk(job: FieldJob, start: int, stop: int) -> np.ndarray:
     """Filtered displacements of plate frames ``start..stop`` (inclusive, frame numbers), float32
     (n, 2, h·w) on ``job.grid``: exactly what the single-process pass computes for those frames
     (the same reference frame, the plate's first, and the same filter)."""
+    reuse_freed_buffers()
     flow, filt = _flow_and_filter(job.plate(), job.method, job.sigma_px, job.flow_options, job.mask)
     part = job.plate((start, stop))
     out = np.empty((part.frame_count, 2, job.grid[0] * job.grid[1]), np.float32)
@@ -174,6 +175,31 @@ def field_chunk(job: FieldJob, start: int, stop: int) -> np.ndarray:
     for i, frame in enumerate(frames):
         out[i] = filt.apply(displacement(frame)).reshape(2, -1)
     return out
+
+
+def reuse_freed_buffers() -> None:
+    """Ask glibc's allocator to keep freed blocks of up to 32 MB for reuse instead of returning them
+    to the system at once (once per process, by :func:`compute_mode_bank`): every frame of the
+    analysis allocates and frees arrays of a few MB, and by default each one came back as fresh
+    pages, zeroed by the kernel. On the 3336-frame fork that was 26 s of system time in a 59 s
+    analysis (3.6 s after; docs/performance.md). Freed memory over 64 MB at the heap's top is still
+    returned. With another C library nothing is changed."""
+    global _ALLOCATOR_SET
+    if _ALLOCATOR_SET:
+        return
+    _ALLOCATOR_SET = True
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt  # the process's own C library
+    except (OSError, AttributeError, TypeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+    mallopt(m_mmap_threshold, 32 << 20)
+    mallopt(m_trim_threshold, 64 << 20)
+
+
+_ALLOCATOR_SET = False
 
 
 def compute_mode_bank(
@@ -211,6 +237,7 @@ def compute_mode_bank(
     """
     if plate.frame_count < MIN_FRAMES:
         raise PlateError(f"{plate.path}: {plate.frame_count} frames; modal analysis needs at least {MIN_FRAMES}")
+    reuse_freed_buffers()
     if not 0 <= sigma < 1:
         raise ParameterError(f"sigma: expected a fraction of the frame size in [0, 1), got {sigma!r}")
     h, w = plate.height, plate.width

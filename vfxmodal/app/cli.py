@@ -570,34 +570,11 @@ def cmd_cache(args: argparse.Namespace) -> int:
     return 0
 
 
-def _reuse_freed_buffers() -> None:
-    """Ask glibc's allocator to keep freed blocks of up to 32 MB for reuse instead of returning them
-    to the system at once: every frame of the analysis and of a render allocates and frees arrays of
-    a few MB, and by default each one came back as fresh pages, zeroed by the kernel. On the 3336-frame
-    fork that was 26 s of system time in a 59 s analysis (3.6 s after; docs/performance.md). Elsewhere
-    (another C library) nothing is changed."""
-    import ctypes
-    import ctypes.util
-
-    name = ctypes.util.find_library("c")
-    try:
-        libc = ctypes.CDLL(name) if name else None
-        mallopt = libc.mallopt if libc is not None else None
-    except (OSError, AttributeError):
-        return
-    if mallopt is None:
-        return
-    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
-    mallopt(m_mmap_threshold, 32 << 20)
-    mallopt(m_trim_threshold, 64 << 20)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _setup_logging(args.quiet)
     np.seterr(all="ignore")
-    _reuse_freed_buffers()
     try:
         commands = {
             "modes": cmd_modes,
