@@ -3,9 +3,11 @@
 1. Our batched complex64 pyramid against pyrtools' SteerablePyramidFreq(is_complex=True) on the
    same 720p frames, in the same process (target: ≥ 5x).
 2. Extraction of a Wireman-sized synthetic clip (349 frames, 720x1280, 60 fps, MPEG-4, with its
-   mask, 3 modes) as a user runs it — ``vfxmodal modes`` in its own process — against 30 s and
-   against pyrtools' pyramid alone of the same frames (≥ 4x); then stage by stage in this process.
-3. With ``--fork``: the full 3336-frame 64 Hz fork clip, wall time and peak RSS (target < 4 GB).
+   mask, 3 modes) as a user runs it — ``vfxmodal modes`` in its own process — against the clip's
+   own duration (5.8 s) and against pyrtools' pyramid alone of the same frames (issue 24: ≥ 20x);
+   then stage by stage in this process.
+3. With ``--fork``: the full 3336-frame 64 Hz fork clip, wall time and peak RSS (issue 24: ≤ 60 s,
+   ≤ 1 GB).
 
 Figures drift ±30 % on shared machines: compare ratios from one run.
 """
@@ -57,12 +59,15 @@ def bench_extraction(path: str, scene, folder: str, pyrtools_frame_s: float | No
     t = time.perf_counter()
     subprocess.run([*cmd, "-o", out], check=True)
     whole = time.perf_counter() - t
-    print(f"\n`vfxmodal modes --mask --count 3`, 349 frames 1280x720, whole process: {whole:.1f} s (target <= 30 s)")
+    print(
+        f"\n`vfxmodal modes --mask --count 3`, 349 frames 1280x720, whole process: {whole:.1f} s "
+        f"(the clip plays in {scene.frames / 60:.1f} s)"
+    )
     if pyrtools_frame_s:
         theirs = pyrtools_frame_s * scene.frames
         print(
             f"  pyrtools' pyramid alone of the same 349 frames: {theirs:.1f} s -> vfxmodal end to end is "
-            f"{theirs / whole:.1f}x faster (target >= 4x)"
+            f"{theirs / whole:.1f}x faster (issue 24: >= 20x)"
         )
     t0 = time.perf_counter()
     plate = Plate(path, fps=60.0)
@@ -124,7 +129,7 @@ def bench_fork() -> None:
     rss_gb = int(out[-1]) / 2**20
     print(
         f"\nfull 64 Hz fork clip (3336 frames 640x420 at 1000 fps): {out[-2]} s, peak RSS {rss_gb:.2f} GB "
-        f"(target < 4 GB); modes {' '.join(out[:-2])}"
+        f"(issue 24: <= 60 s, <= 1 GB); modes {' '.join(out[:-2])}"
     )
 
 

@@ -1,10 +1,10 @@
-"""A clip of the Ukulele's size, in bounded memory: ``python benchmarks/bench_long_clip.py [--workers 2]``.
+"""A clip of the Ukulele's size, in bounded memory: ``python benchmarks/bench_long_clip.py [--dask-workers 2]``.
 
 Writes a 12,418-frame 432×576 H.264 clip of a bar kicked at random (1000 fps, modes at 80, 230 and
 410 Hz),
 then runs ``vfxmodal modes`` on it as a user would (a separate process) and reports the wall time and
 the peak resident memory of the whole process tree (psutil, sampled every 0.2 s), single-process and,
-with ``--workers N``, on a local Dask cluster (the client and its workers together).
+with ``--dask-workers N``, on a local Dask cluster (the client and its workers together).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def run(cmd: list[str]) -> tuple[float, float, int]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", type=int, default=0, help="also run on a local Dask cluster of N workers")
+    parser.add_argument("--dask-workers", type=int, default=0, help="also run on a local Dask cluster of N workers")
     parser.add_argument("--keep", metavar="DIR", help="write the clip into DIR (reused if there)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -63,11 +63,11 @@ def main() -> None:
             )
         base = [sys.executable, "-m", "vfxmodal", "-q", "modes", str(clip), "--fps", str(FPS), "--count", "3"]
         rows = [("single process", run([*base, "-o", str(folder / "m1.exr")]))]
-        if args.workers:
+        if args.dask_workers:
             rows.append(
                 (
-                    f"{args.workers} Dask workers",
-                    run([*base, "--dask-workers", str(args.workers), "-o", str(folder / "m2.exr")]),
+                    f"{args.dask_workers} Dask workers",
+                    run([*base, "--dask-workers", str(args.dask_workers), "-o", str(folder / "m2.exr")]),
                 )
             )
         print(f"{'':16} {'wall':>8} {'peak RSS':>10}  status")

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from vfxmodal.allocator import reuse_freed_buffers
 from vfxmodal.errors import ParameterError, PlateError, SelectionError
 from vfxmodal.io.plate import Plate
 from vfxmodal.io.volume import DiskVolume
@@ -175,31 +176,6 @@ def field_chunk(job: FieldJob, start: int, stop: int) -> np.ndarray:
     for i, frame in enumerate(frames):
         out[i] = filt.apply(displacement(frame)).reshape(2, -1)
     return out
-
-
-def reuse_freed_buffers() -> None:
-    """Ask glibc's allocator to keep freed blocks of up to 32 MB for reuse instead of returning them
-    to the system at once (once per process, by :func:`compute_mode_bank`): every frame of the
-    analysis allocates and frees arrays of a few MB, and by default each one came back as fresh
-    pages, zeroed by the kernel. On the 3336-frame fork that was 26 s of system time in a 59 s
-    analysis (3.6 s after; docs/performance.md). Freed memory over 64 MB at the heap's top is still
-    returned. With another C library nothing is changed."""
-    global _ALLOCATOR_SET
-    if _ALLOCATOR_SET:
-        return
-    _ALLOCATOR_SET = True
-    import ctypes
-
-    try:
-        mallopt = ctypes.CDLL(None).mallopt  # the process's own C library
-    except (OSError, AttributeError, TypeError):
-        return
-    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
-    mallopt(m_mmap_threshold, 32 << 20)
-    mallopt(m_trim_threshold, 64 << 20)
-
-
-_ALLOCATOR_SET = False
 
 
 def compute_mode_bank(

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from vfxmodal import __version__
+from vfxmodal.allocator import release_freed_memory
 from vfxmodal.errors import ParameterError, SelectionError, VfxmodalError
 from vfxmodal.values import Mode, ModeBank, ModeSet
 
@@ -78,25 +79,6 @@ class Candidate:
 CLICK_MEMORY = 64 * 2**20
 #: ... but never fewer than this many of them
 CLICKS_KEPT = 8
-
-
-def _release_freed_memory() -> None:
-    """Give memory freed by a click back to the system (glibc keeps it in per-thread arenas: under
-    eight clients clicking at once that was 230 MB that no click used any more). No-op elsewhere."""
-    global _TRIM
-    if _TRIM is None:
-        import ctypes
-        import ctypes.util
-
-        try:
-            _TRIM = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
-        except (OSError, AttributeError):
-            _TRIM = False
-    if _TRIM:
-        _TRIM(0)
-
-
-_TRIM = None
 
 
 @dataclass
@@ -209,7 +191,7 @@ class Session:
                 raise RequestError(400, str(exc)) from None
             label = f"{lo:g}-{hi:g} Hz" if band else f"{frequency:g} Hz"
             cand = self.add(modeset.modes[0], label, clicked=True)
-        _release_freed_memory()
+        release_freed_memory()
         return cand
 
     def field(self, cid: int) -> bytes:

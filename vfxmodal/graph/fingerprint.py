@@ -38,7 +38,7 @@ def file_fingerprint(path: str | None) -> str | None:
 #: The package's floors, lowest first (docs/architecture.md). A module imports only from its own
 #: floor and those below it (tests/test_floors.py); the values travel on the lowest.
 FLOORS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("base", ("vfxmodal.errors", "vfxmodal.progress", "vfxmodal.values")),
+    ("base", ("vfxmodal.allocator", "vfxmodal.errors", "vfxmodal.progress", "vfxmodal.values")),
     ("math", ("vfxmodal.math",)),
     ("io", ("vfxmodal.io",)),
     ("pipeline", ("vfxmodal.analysis", "vfxmodal.distributed", "vfxmodal.scene_family")),

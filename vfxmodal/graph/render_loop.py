@@ -76,7 +76,7 @@ def render(
 def _frame_threads(writer_threads: int):
     """While frames are written on ``writer_threads`` threads, the per-frame kernels (numba's synthesis and
     warp, OpenCV's inpainting) use the other cores only: on 2 cores, numba's threads and the EXR writers oversubscribed
-    them (a render of the demo took 1.4x as long; see docs/performance.md). Results do not depend
+    them (a render of the demo took 1.4x as long). Results do not depend
     on the thread count."""
     import cv2
     import numba
