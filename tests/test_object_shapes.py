@@ -13,7 +13,14 @@ from vfxmodal import Plate, extract_modes
 from vfxmodal.io.synthetic_plates import write_video
 from vfxmodal.math import object_shapes as osh
 from vfxmodal.math.shapes import mac
-from vfxmodal.math.synthetic import beam_in_wide_mask_scene, coverage, padded_mask, string_scene
+from vfxmodal.math.synthetic import (
+    Bar,
+    SyntheticScene,
+    beam_in_wide_mask_scene,
+    coverage,
+    padded_mask,
+    string_scene,
+)
 
 
 @pytest.fixture(scope="module")
@@ -90,6 +97,23 @@ def test_thin_strings_each_mode_on_its_own_string(tmp_path):
         assert own[owner] >= 0.72 and sum(own) - own[owner] <= 0.01, (f, own)
         on = coverage(scene)[owner] > 0.5
         assert mac(rec.shape[on], true[on]) >= 0.78
+
+
+def test_a_bar_textured_like_its_background_is_kept_whole(tmp_path):
+    """A thin bar (7 px) whose colours the still background around it shares, tapped once, CRF 28,
+    in a mask 4 px wider: GrabCut keeps one 39 px piece of the 1481 px moving region and the colour
+    test crumbs of it, so the moving region is the object. Measured: 0.76 of the bar in the matte (the
+    still clamped end is not in it) and MAC 0.60 with the true shape (0.12 and 0.20 when the crumbs
+    were taken)."""
+    bar = Bar(17.3, 148.6, 113.0, 7.44, [(3.152, 0.0245, 1.52)], color=(0.441, 0.732, 0.523))
+    scene = SyntheticScene(224, 144, 143, 30.0, [bar], 0.002, 502, "tap")
+    path = write_video(tmp_path / "bar.mp4", scene, "h264-crf28")
+    analysis = extract_modes(Plate(path, fps=scene.fps), padded_mask(scene, 4), count=3)
+    rec = nearest(analysis.modeset.modes, 3.152)
+    assert abs(rec.frequency - 3.152) < 0.01 * 3.152
+    beam = coverage(scene)[0] > 0
+    assert (analysis.modeset.objects.astype(bool) & beam).sum() >= 0.7 * beam.sum()
+    assert mac(rec.shape, scene.shapes[0]) >= 0.55
 
 
 def test_along_an_edge_the_motion_is_left_at_zero():

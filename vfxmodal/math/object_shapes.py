@@ -24,9 +24,9 @@ every pixel whether its **own intensity** changes in time with each selected mod
    the image's edges. A lossy codec drags a few pixels of background along with a moving edge (its
    motion compensation works in blocks), so the moving region is a little wider than the object;
    GrabCut (Rother, Kolmogorov & Blake 2004), seeded with that region, snaps it to the object's own
-   colour edges. Thin structures, which a graph cut removes, and regions the colours cannot
-   separate keep the pixels that do not look like the still background around them, or the moving
-   region as it is.
+   colour edges. Thin structures inside that band, which a graph cut trims, keep the cut or the
+   pixels that do not look like the still background around them, whichever keeps more while it
+   still looks like an object (not crumbs); regions the colours cannot separate stay as they move.
 4. **Shapes** (:func:`aperture_shapes`): with small motion, I(p, t) ≈ I₀(p) − ∇I₀(p)·u(p, t), so
    each pixel gives one linear constraint ∇I₀·φ_k = −c_k on the mode's displacement φ_k (the
    optical-flow constraint, in the frequency domain). The constraints are solved in least squares
@@ -85,10 +85,13 @@ MIN_REGION_SNR = SIGNIFICANT
 CODEC_BLOCK = 64
 #: chance of keeping, anywhere in the frame, a region of pure noise
 FALSE_REGION = 0.01
-#: a region is refined by GrabCut when the cut keeps at least this share of it, else by the colour test
-#: when that keeps this share, else kept as it is
-GRABCUT_KEEP = 0.5
-COLOUR_KEEP = 0.1
+#: a region is refined by GrabCut when the cut keeps at least this share of it; else by whichever of
+#: the cut and the colour test keeps more while at least COHERENT of what it keeps lies in pieces an
+#: object could be (MIN_REGION px or more: a thin object inside the band a codec dragged along with
+#: it); else it is kept as it moves. A refinement that leaves crumbs is cutting through an object
+#: whose colours are like its background's, not trimming what the codec dragged
+REFINE_KEEP = 0.5
+COHERENT = 0.75
 #: the colour test: a moving pixel is the object's unless it lies within this many standard
 #: deviations of the still background around it (σ of that neighbourhood, px)
 COLOUR_SIGMAS = 2.5
@@ -352,6 +355,19 @@ def _grabcut(component: np.ndarray, rgb8: np.ndarray, band: int = 10, iterations
     return (init == cv2.GC_FGD) | (init == cv2.GC_PR_FGD)
 
 
+def _coherent(kept: np.ndarray, region: np.ndarray) -> bool:
+    """Whether what a refinement keeps of ``region`` looks like objects: at least :data:`COHERENT` of
+    its pixels in pieces of :data:`MIN_REGION` px or more (crumbs are a cut through a texture like
+    the background's), and at least the share of the region a 1 px object would keep inside a band
+    of one codec block dragged along on either side of it (1/17)."""
+    n = float(kept.sum())
+    if n < region.sum() / (1 + 2 * np.sqrt(CODEC_BLOCK)):
+        return False
+    lab, pieces = ndi.label(kept)
+    sizes = ndi.sum(kept, lab, np.arange(1, pieces + 1))
+    return float(sizes[sizes >= MIN_REGION].sum()) >= COHERENT * n
+
+
 def _unlike_background(component: np.ndarray, rgb: np.ndarray) -> np.ndarray:
     """Pixels of ``component`` whose colour lies more than :data:`COLOUR_SIGMAS` standard deviations
     from the still pixels around it (a normalised Gaussian of σ :data:`COLOUR_REACH`, four times wider
@@ -384,9 +400,10 @@ def object_matte(region: np.ndarray, rgb: np.ndarray, *, margin: int = 30) -> np
         Picture (px) around each region given to the refinement.
 
     Each connected region is refined on its own crop: by GrabCut when the cut keeps at least
-    :data:`GRABCUT_KEEP` of it (a compact object with an edge of its own colour), else by the colour
-    test when that keeps :data:`COLOUR_KEEP` (thin structures, which a graph cut removes), else it is
-    kept as it is (an object the colours do not tell from its background).
+    :data:`REFINE_KEEP` of it (a compact object with an edge of its own colour), else by whichever of
+    the cut and the colour test keeps more while it is :func:`_coherent` (a thin structure inside the
+    band a codec dragged along, which a graph cut trims), else it is kept as it moves (an object the
+    colours do not tell from its background).
     """
     rgb = np.clip(np.asarray(rgb, np.float32), 0.0, 1.0)
     rgb8 = np.ascontiguousarray((rgb[:, :, ::-1] * 255).astype(np.uint8))
@@ -402,14 +419,14 @@ def object_matte(region: np.ndarray, rgb: np.ndarray, *, margin: int = 30) -> np
         cut = None if thin else _grabcut(comp, np.ascontiguousarray(rgb8[y0:y1, x0:x1]))
         if thin:
             how, keep = "nothing (a thin structure)", comp
-        elif cut is not None and (cut & comp).sum() >= GRABCUT_KEEP * size:
+        elif cut is not None and (cut & comp).sum() >= REFINE_KEEP * size:
             how, keep = "colour edges", cut
         else:
-            unlike = _unlike_background(comp, rgb[y0:y1, x0:x1])
-            if unlike.sum() >= COLOUR_KEEP * size:
-                how, keep = "colours unlike the background", ndi.binary_closing(unlike, iterations=1) & comp
-            else:
-                how, keep = "as it moves", comp
+            unlike = ndi.binary_closing(_unlike_background(comp, rgb[y0:y1, x0:x1]), iterations=1) & comp
+            # whichever keeps more of the region while it still looks like an object
+            candidates = [("colour edges", cut & comp)] if cut is not None else []
+            candidates = [c for c in [*candidates, ("colours unlike the background", unlike)] if _coherent(c[1], comp)]
+            how, keep = max(candidates, key=lambda c: int(c[1].sum()), default=("as it moves", comp))
         log.debug("object region %d (%d px at %d,%d): refined by %s to %d px", i, size, x0, y0, how, keep.sum())
         out[y0:y1, x0:x1] |= keep
     # what a refinement cut into crumbs is not an object
