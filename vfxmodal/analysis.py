@@ -280,12 +280,14 @@ def compute_mode_bank(
     if method == "phase":
         settings.update(levels=flow.levels, scales=",".join(map(str, flow.scales)))
         flow_options = {"levels": flow.levels, "scales": flow.scales}
+    confidence = filt.confidence
+    del flow, filt  # the estimator's bands and the filter's weights, freed for the spectra's blocks
     return bank_of(
         plate,
         volume,
         mask,
         masked=masked,
-        confidence=filt.confidence,
+        confidence=confidence,
         settings=settings,
         flow_options=flow_options,
         timings={"setup": t_setup, **timing},
