@@ -23,14 +23,18 @@ import scipy.fft
 from vfxmodal.errors import ParameterError
 from vfxmodal.math.pyramid import CORES, SteerablePyramid, max_levels
 
-TWO_PI = np.float32(2 * np.pi)
 
-
-def _upsample2(img: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """Upsample a pyramid level by 2 with the pyramid's sample alignment (coarse i ↔ fine 2i)."""
+def _upsample2(img: np.ndarray, shape: tuple[int, int], dst: np.ndarray | None = None) -> np.ndarray:
+    """Upsample a pyramid level by 2 with the pyramid's sample alignment (coarse i ↔ fine 2i), into
+    ``dst`` when given."""
     m = np.array([[0.5, 0, 0], [0, 0.5, 0]], np.float64)
     return cv2.warpAffine(
-        img, m, (shape[1], shape[0]), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT
+        img,
+        m,
+        (shape[1], shape[0]),
+        dst=dst,
+        flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+        borderMode=cv2.BORDER_REFLECT,
     )
 
 
@@ -198,16 +202,8 @@ class PhaseFlow:
 def _upsample2_pair(pair: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """Both planes of a (2, h, w) field upsampled by 2 (:func:`_upsample2`) into one new array."""
     out = np.empty((2, *shape), np.float32)
-    m = np.array([[0.5, 0, 0], [0, 0.5, 0]], np.float64)
     for k in range(2):
-        cv2.warpAffine(
-            pair[k],
-            m,
-            (shape[1], shape[0]),
-            dst=out[k],
-            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-            borderMode=cv2.BORDER_REFLECT,
-        )
+        _upsample2(pair[k], shape, out[k])
     return out
 
 
@@ -215,9 +211,10 @@ def _upsample2_pair(pair: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 def _phase_level(dphi, wx, wy, cx, cy, u, acc, inv, unwrap):  # pragma: no cover - compiled
     """One level of :meth:`PhaseFlow.displacement`, fused pixel by pixel (no temporaries).
 
-    For each pixel and orientation o: Δφ = arg(b·b̄_ref); with ``unwrap``, Δφ − 2π·rint((Δφ + ω·u)/2π)
-    (the residual around the coarser estimate u's prediction −ω·u); the right-hand side ``acc`` (2, h, w)
-    gains (Σ_o c_x Δφ, Σ_o c_y Δφ) in place, and the new estimate −M⁻¹·acc is returned.
+    ``dphi`` (O, h, w) is each orientation's phase change arg(b·b̄_ref); with ``unwrap`` it is taken
+    as Δφ − 2π·rint((Δφ + ω·u)/2π), the residual around the coarser estimate u's prediction −ω·u.
+    The right-hand side ``acc`` (2, h, w) gains (Σ_o c_x Δφ, Σ_o c_y Δφ) in place, and the new
+    estimate −M⁻¹·acc is returned (M⁻¹'s three entries in ``inv``).
     """
     n_o, h, w = dphi.shape
     out = np.empty((2, h, w), np.float32)
