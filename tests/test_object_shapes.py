@@ -5,6 +5,8 @@ object is on pixels its bar does not cover at all; "on" it, on pixels it covers,
 edge included).
 """
 
+import logging
+
 import cv2
 import numpy as np
 import pytest
@@ -257,3 +259,20 @@ def test_an_object_that_does_not_move_leaves_the_others_their_modes(bar, caplog)
     assert np.allclose([m.frequency for m in both], [m.frequency for m in alone], atol=0.01)
     assert {m.object for m in both} == {1}
     assert any("object 2: no mode found" in r.getMessage() for r in caplog.records)
+
+
+def test_an_object_beside_a_moving_one_does_not_take_its_modes(bar, caplog):
+    """A second mask over still background 6 px beside the bar's: the filter's smoothing carries the
+    bar's motion onto it, with the bar's own time course. Before the coherence test it reported all
+    three of the bar's modes again as its own (2.49, 6.48, 10.99 Hz on object 2); now the bar keeps
+    them and the log says whose motion object 2 sees."""
+    caplog.set_level(logging.INFO, logger="vfxmodal")
+    scene, path = bar
+    ys, xs = np.nonzero(scene.mask > 0.5)
+    beside = np.zeros(scene.mask.shape, np.float32)
+    beside[ys.max() + 6 : ys.max() + 18, xs.min() : xs.max()] = 1
+    modes = extract_modes(Plate(path, fps=scene.fps), mask=[scene.mask, beside], count=3).modeset.modes
+    assert [m.object for m in modes] == [1, 1, 1]
+    assert np.allclose([m.frequency for m in modes], scene.frequencies, rtol=0.005)  # measured 0.4 % low at most
+    said = [r.getMessage() for r in caplog.records if "motion seen on it" in r.getMessage()]
+    assert len(said) == 3 and all(s.startswith("not a mode of object 2") for s in said), said

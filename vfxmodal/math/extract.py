@@ -19,7 +19,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError, SelectionError
 from vfxmodal.math.flow import upsample
-from vfxmodal.math.modal_fit import fit_mode, modal_coordinates
+from vfxmodal.math.modal_fit import band_limited, fit_mode, modal_coordinates
 from vfxmodal.math.object_shapes import fit_band, object_shapes
 from vfxmodal.math.peaks import (
     DEFAULT_PROMINENCE_DB,
@@ -557,7 +557,7 @@ def select_modes(
     if bank.objects is None:
         peaks = select_peaks(bank, **picking, dropped=dropped)
         return peaks, extract_shapes(bank, peaks)
-    parts, all_peaks, still = [], [], []
+    picked, still = [], []
     for i in range(1, int(bank.objects.max()) + 1):
         part = object_bank(bank, (bank.objects == i).astype(np.float32))
         mine: list = []
@@ -571,12 +571,81 @@ def select_modes(
         finally:
             if dropped is not None:
                 dropped += [(f, db, f"object {i}: {why}") for f, db, why in mine]
+        picked.append((i, part, peaks))
+    if not freqs:
+        for i, f, db, why in _seen_on_another_object(bank, picked):
+            log.info("not a mode of object %d: %.4g Hz (%.1f dB over the floor): %s", i, f, db, why)
+            if dropped is not None:
+                dropped.append((f, db, f"object {i}: {why}"))
+    parts, all_peaks = [], []
+    for i, part, peaks in picked:
+        if not peaks:
+            still.append(f"object {i}: its only modes are other objects' motion (said above)")
+            continue
         log.info("object %d: %s", i, ", ".join(f"{p.frequency:.4g} Hz" for p in peaks))
         parts.append((i, extract_shapes(part, peaks)))
         all_peaks += peaks
     if not parts:
         raise SelectionError("; ".join(still))
     return sorted(all_peaks, key=lambda p: p.frequency), merge_objects(parts)
+
+
+def _seen_on_another_object(bank: ModeBank, picked: list[tuple[int, ModeBank, list[Peak]]]) -> list:
+    """Drop (in place) the automatic picks that are another object's motion, and say which.
+
+    One motion has one time course. Two objects' lines within a bin of each other whose band-limited
+    coordinates are the same motion over the clip (squared coherence ≥ ``MIN_REPEAT_MAC``, the bound
+    that makes two shapes the same everywhere in the picking) are one mode: the object whose pixels
+    move less at it only sees the other's motion (the filter's smoothing across the masks' margins, a
+    codec's blocks spanning both, or a joint that couples them), and it is kept on the one that moves
+    most. Two objects ringing on their own at nearly the same frequency are different motions: kicked
+    or driven apart they are incoherent, and struck together two lines 0.4 bins apart drift a
+    0.4 cycle apart over the clip (squared coherence about 0.6). Returns (object, frequency Hz,
+    dB over the floor, why) for each pick dropped.
+    """
+    res = bank.resolution
+    lines = [(i, part, p) for i, part, peaks in picked for p in peaks]
+    near = [
+        (a, b)
+        for a in range(len(lines))
+        for b in range(a + 1, len(lines))
+        if lines[a][0] != lines[b][0] and abs(lines[a][2].frequency - lines[b][2].frequency) < res
+    ]
+    if not near:
+        return []
+    fields = {}
+    for k in {k for pair in near for k in pair}:
+        _, part, p = lines[k]
+        fields[k] = _shape_test(part, dataclasses.replace(p)).weighted
+    keys = sorted(fields)
+    q = _coordinates(bank, [fields[k] for k in keys])
+    col = {k: j for j, k in enumerate(keys)}
+    gone, out = set(), []
+    for a, b in sorted(near, key=lambda ab: -max(lines[ab[0]][2].power, lines[ab[1]][2].power)):
+        if a in gone or b in gone:
+            continue
+        f = 0.5 * (lines[a][2].frequency + lines[b][2].frequency)
+        za = band_limited(q[:, col[a]], bank.fps, f, 2 * res)
+        zb = band_limited(q[:, col[b]], bank.fps, f, 2 * res)
+        coh = abs(np.vdot(za, zb)) ** 2 / max(float(np.vdot(za, za).real * np.vdot(zb, zb).real), 1e-300)
+        if coh < MIN_REPEAT_MAC:
+            continue
+        strong, weak = (a, b) if lines[a][2].power >= lines[b][2].power else (b, a)
+        (i, _, p), (j, _, s) = lines[weak], lines[strong]
+        gone.add(weak)
+        out.append(
+            (
+                i,
+                float(p.frequency),
+                float(p.snr_db),
+                f"object {j}'s {s.frequency:.4g} Hz motion seen on it (the same time course, squared "
+                f"coherence {coh:.2f}; it moves {10 * np.log10(max(s.power, 1e-30) / max(p.power, 1e-30)):.0f} dB "
+                f"less than object {j})",
+            )
+        )
+    for i, _, peaks in picked:
+        peaks[:] = [p for p in peaks if not any(lines[k][2] is p for k in gone)]
+    return out
 
 
 def object_bank(bank: ModeBank, mask: np.ndarray) -> ModeBank:
