@@ -643,7 +643,7 @@ def _seen_on_another_object(bank: ModeBank, picked: list[tuple[int, ModeBank, li
                 f"less than object {j})",
             )
         )
-    for i, _, peaks in picked:
+    for _, _, peaks in picked:
         peaks[:] = [p for p in peaks if not any(lines[k][2] is p for k in gone)]
     return out
 
