@@ -6,7 +6,8 @@ from dataclasses import replace
 
 from vfxmodal.graph import Input, NodeType, Param
 from vfxmodal.graph.kinds import FlowSpec
-from vfxmodal.math.extract import DEFAULT_SIGMA, MIN_FRAMES
+from vfxmodal.math.defaults import DEFAULT_SIGMA
+from vfxmodal.math.extract import MIN_FRAMES
 from vfxmodal.values import Facts
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.ndimage as ndi
 
 from vfxmodal.errors import ParameterError
 from vfxmodal.graph import Input, NodeType, Param
@@ -148,6 +147,8 @@ def _follow(track, mode: str, ctx):
         xy = xy[idx]
     sigma = ctx.value("smoothing")
     if sigma > 0:
+        import scipy.ndimage as ndi  # on use: 0.1 s of a render's start-up otherwise
+
         xy = ndi.gaussian_filter1d(xy, sigma, axis=0, mode="nearest")
     if mode == "velocity":
         motion = np.gradient(xy, axis=0) * ctx.shot.fps  # px/s of playback (simulate converts to its seconds)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from vfxmodal.errors import VfxmodalError
 from vfxmodal.graph import Input, NodeType, Param
-from vfxmodal.math.extract import DEFAULT_COUNT, check_selection, select_modes
-from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB, parse_frequency_list
+from vfxmodal.math.defaults import DEFAULT_COUNT, DEFAULT_PROMINENCE_DB
+from vfxmodal.math.extract import check_selection, select_modes
+from vfxmodal.math.peaks import parse_frequency_list
 from vfxmodal.values import Facts
 
 

@@ -28,9 +28,8 @@ from vfxmodal.allocator import reuse_freed_buffers
 from vfxmodal.errors import ParameterError, PlateError, SelectionError
 from vfxmodal.io.plate import Plate
 from vfxmodal.io.volume import DiskVolume
+from vfxmodal.math.defaults import DEFAULT_COUNT, DEFAULT_PROMINENCE_DB, DEFAULT_SIGMA
 from vfxmodal.math.extract import (
-    DEFAULT_COUNT,
-    DEFAULT_SIGMA,
     MIN_FRAMES,
     Analysis,
     bank_of,
@@ -39,7 +38,6 @@ from vfxmodal.math.extract import (
     with_objects,
 )
 from vfxmodal.math.flow import ContrastFilter, make_flow
-from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB
 from vfxmodal.math.plate_motion import filtered_shapes, free_damping, plate_coordinates
 from vfxmodal.math.pyramid import CORES
 from vfxmodal.progress import Progress

@@ -74,8 +74,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from vfxmodal.math.extract import DEFAULT_COUNT, DEFAULT_SIGMA
-    from vfxmodal.math.peaks import DEFAULT_PROMINENCE_DB
+    from vfxmodal.math.defaults import DEFAULT_COUNT, DEFAULT_PROMINENCE_DB, DEFAULT_SIGMA
 
     parser = _Parser(
         prog="vfxmodal",

@@ -18,11 +18,11 @@ import cv2
 import numpy as np
 
 from vfxmodal.errors import ParameterError, SelectionError
+from vfxmodal.math.defaults import DEFAULT_COUNT, DEFAULT_PROMINENCE_DB
 from vfxmodal.math.flow import upsample
 from vfxmodal.math.modal_fit import band_limited, fit_mode, modal_coordinates
 from vfxmodal.math.object_shapes import fit_band, object_shapes
 from vfxmodal.math.peaks import (
-    DEFAULT_PROMINENCE_DB,
     MIN_PIXELS,
     MIN_REPEAT_MAC,
     MIN_SNR_DB,
@@ -54,10 +54,6 @@ log = logging.getLogger("vfxmodal")
 #: peak that cannot be fitted
 RECT_HALF_POWER_BINS = 0.886
 
-#: default σ of the contrast-weighted filter, as a fraction of the larger frame dimension
-DEFAULT_SIGMA = 0.03
-#: modes picked automatically, unless told otherwise
-DEFAULT_COUNT = 5
 MIN_FRAMES = 16
 
 

@@ -35,12 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from vfxmodal.errors import ParameterError, SelectionError
+from vfxmodal.math.defaults import DEFAULT_PROMINENCE_DB
 from vfxmodal.math.shapes import mac, phase_collinearity
 
 #: a candidate must rise this far above the noise floor of the pixels that move most (dB)
 MIN_SNR_DB = 8.0
-#: minimum prominence of an automatically picked peak in the detection spectrum, dB
-DEFAULT_PROMINENCE_DB = 3.0
 #: a pixel takes part in a candidate's shape tests when its power is this many times its floor
 SIGNIFICANT = 4.0
 #: fewest significant pixels that make a shape

@@ -15,7 +15,6 @@ from math import factorial
 
 import cv2
 import numpy as np
-import scipy.fft
 
 from vfxmodal.errors import ParameterError
 
@@ -91,6 +90,8 @@ class SteerablePyramid:
         """2-D FFT of a frame (H, W) as complex64."""
         if frame.shape != self.shape:
             raise ParameterError(f"pyramid: frame is {frame.shape}, pyramid was built for {self.shape}")
+        import scipy.fft  # on use: the render reads CORES from here and needs no FFT
+
         return scipy.fft.fft2(np.asarray(frame, np.float32), workers=self.fft_threads)
 
     def band(self, spectrum: np.ndarray, level: int) -> np.ndarray:

@@ -10,7 +10,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import scipy.linalg
 
 from vfxmodal.values import ForceSource, Trajectory
 
@@ -36,6 +35,8 @@ def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0)
     b : ndarray, shape (2,)
         Response to a unit force held over the step.
     """
+    import scipy.linalg  # on use: a render whose simulation is cached never needs it (0.1 s)
+
     w = 2 * np.pi * frequency
     ac = np.array([[0.0, 1.0], [-(w**2), -2.0 * damping * w]])
     # augmented exponential gives both the transition and the zero-order-hold input matrix
