@@ -185,6 +185,26 @@ def test_the_whole_64hz_fork_frame_at_500fps_has_one_mode_on_the_tines(real_dir)
     assert left * right < 0  # in antiphase
 
 
+def test_the_fork_s_matte_holds_no_flickering_background(real_dir):
+    """The whole 64 Hz fork frame at 250 fps, no mask: the matte is the fork. Its flat blue backdrop
+    has blocks that brighten and darken with the encoder's rate control at the fork's frequency,
+    significantly, but a region that flat (rms gradient under two code values a pixel) cannot show
+    a motion; before the texture test the matte held ten such specks, 1041 px more than 20 px from
+    the tines (measured 0 now)."""
+    import cv2
+
+    plate = Plate(real_dir / "tuningfork_64hz_250fps.mp4", fps=250)
+    modes = extract_modes(plate, fmin=20, count=3).modeset
+    assert [round(m.frequency, 1) for m in modes.modes] == [64.0]
+    rest = next(plate.iter_luma())
+    tines = np.zeros(rest.shape, bool)
+    tines[:, 250:400] = rest[:, 250:400] < np.median(rest) - 0.08  # the tines are darker than the backdrop
+    near = cv2.dilate(tines.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (41, 41))) > 0
+    matte = modes.objects > 0
+    assert (matte & ~near).sum() == 0
+    assert (matte & tines).sum() >= 0.8 * tines.sum()  # and it still covers the tines (measured 0.85)
+
+
 def test_the_readmes_blocks_run_as_written_in_order(real_dir, tmp_path, fork_cache):
     """Every shell block of the README after the install, in one shell, as a new user pastes them
     (the install blocks are the venv this suite runs in; the viewer serves until stopped and the

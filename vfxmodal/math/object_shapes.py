@@ -80,6 +80,12 @@ THIN = 8.0
 #: over its summed noise at least (more for a small region, see :func:`region_threshold`)
 MIN_REGION = 32
 MIN_REGION_SNR = SIGNIFICANT
+#: rms gradient (display-encoded luminance per px, Sobel) under which a region's rest frame is flat: two
+#: 8-bit code values a pixel. Motion changes intensity only through texture, so what changes at a mode's
+#: frequency in a region that flat is a brightness change (a codec's blocks flickering with its rate
+#: control: the real 64 Hz fork's background specks, 0.03–0.76 code values a pixel), not motion; the
+#: flattest moving object of the scene family has 9.9, the fork's tines 12.5
+FLAT_GRADIENT = 2 / 255
 #: pixels of a lossy codec's transform block (8×8), whose pixels flicker together: a region of n px
 #: holds about n / CODEC_BLOCK independent samples of noise
 CODEC_BLOCK = 64
@@ -302,8 +308,9 @@ def moving_region(gains: np.ndarray, power: np.ndarray, noise: np.ndarray, luma:
     |c|² and null power. The union of the gains is smoothed (isotropically and along the rest
     frame's edges) and thresholded at :data:`SUPPORT_LEVEL`; regions under :data:`MIN_REGION` px, or
     in which no mode's summed power rises over its summed noise as far as a region of its size
-    must (:func:`region_threshold`: a codec block flickering by chance does not), are dropped;
-    small holes are filled.
+    must (:func:`region_threshold`: a codec block flickering by chance does not), or whose rest
+    frame is flat (rms gradient under :data:`FLAT_GRADIENT`: nothing there can show a motion) are
+    dropped; small holes are filled.
     """
     union = gains.max(axis=0) if len(gains) else np.zeros(luma.shape, np.float32)
     iso = cv2.GaussianBlur(union, (0, 0), SUPPORT_BLUR)
@@ -317,8 +324,10 @@ def moving_region(gains: np.ndarray, power: np.ndarray, noise: np.ndarray, luma:
             [ndi.sum(p, lab, idx) / np.maximum(ndi.sum(n, lab, idx), 1e-30) for p, n in zip(power, noise, strict=True)],
             axis=0,
         )
+        gx, gy = _gradients(luma)
+        texture = ndi.sum(gx * gx + gy * gy, lab, idx) / size
         keep = np.zeros(n + 1, bool)
-        keep[1:] = (size >= MIN_REGION) & (snr >= region_threshold(size, region.size))
+        keep[1:] = (size >= MIN_REGION) & (snr >= region_threshold(size, region.size)) & (texture >= FLAT_GRADIENT**2)
         region = keep[lab]
     return fill_small_holes(region)
 
