@@ -42,6 +42,7 @@ def print_summary(results: list[dict]) -> dict:
     s = summarise(results)
     print(f"\n{s['scenes']} scenes, {s['modes']} true modes of >= 0.1 px")
     print(f"  recall {s['recall']:.3f}   precision {s['precision']:.3f}   modes in still scenes {s['still_modes']}")
+    print(f"  recall with the mode's own shape (MAC >= 0.5) {s['recall_shaped']:.3f}")
     e, b = s["frequency_error_pct"], s["frequency_error_bins"]
     print(f"  |frequency error| median {e[0]:.3f} %  p90 {e[1]:.3f} %   ({b[0]:.3f} / {b[1]:.3f} bins)")
     print(f"  oracle's |frequency error| median {s['oracle_error_pct']:.3f} %")

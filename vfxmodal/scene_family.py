@@ -344,10 +344,17 @@ def _damping_interval(mode) -> tuple[float, float]:
     return 0.0, z
 
 
+#: MAC from which a found mode's shape is counted as its true mode's in ``recall_shaped``
+SHAPED_MAC = 0.5
+
+
 def summarise(results: list[dict]) -> dict:
     """The family's figures over many scored scenes: recall, precision, frequency error (median and
     90th percentile, % and bins; the oracle's median beside them), MAC (median, 10th percentile),
-    energy off the objects (median, 90th percentile), damping contained, modes in still scenes."""
+    energy off the objects (median, 90th percentile), damping contained, modes in still scenes.
+    ``recall_shaped`` counts a true mode found only when its shape is its own too (MAC ≥
+    :data:`SHAPED_MAC`): recall pairs by frequency alone, and a pick whose shape lies on another
+    object counts there."""
     tp = sum(r["tp"] for r in results)
     fp = sum(r["fp"] for r in results)
     fn = sum(r["fn"] for r in results)
@@ -381,6 +388,7 @@ def summarise(results: list[dict]) -> dict:
         "scenes": len(results),
         "modes": tp + fn,
         "recall": tp / max(1, tp + fn),
+        "recall_shaped": sum(1 for f in matched if f["mac"] >= SHAPED_MAC) / max(1, tp + fn),
         "precision": tp / max(1, tp + fp),
         "frequency_error_pct": (float(np.median(err)), float(np.percentile(err, 90))),
         "frequency_error_bins": (float(np.median(errb)), float(np.percentile(errb, 90))),
