@@ -66,14 +66,15 @@ def test_the_filmed_motion_magnified_is_the_truth_magnified(struck):
     one = _error(_shot(pattern, folder), scene, [1, 1, 1], frames)
     ten = _error(_shot(pattern, folder, gain=10), scene, [10, 10, 10], frames)
     print(f"plate motion vs the truth on the bar: x1 {100 * one:.2f} %, x10 {100 * ten:.2f} %")
-    # measured 4.87 % at x1 and 5.43 % at x10 (the offset to the mean position is not scaled),
-    # 2026-12-20: the flow's own gain on the object (0.98) and the weaker modes' shape errors (MAC
-    # 0.991-0.998); the issue's 3 % is missed
-    assert one < 0.054 and ten < 0.060
+    # measured 4.48 % at x1 and 5.08 % at x10 (the offset to the mean position is not scaled),
+    # 2026-12-22 (4.87 and 5.43 % with the shapes compared through the filter alone, not as the flow
+    # measures them): the shapes' own errors, largest at the bar's free end (its tip's motion 12-15 %
+    # low in the second and third modes); the issue's 3 % is missed
+    assert one < 0.050 and ten < 0.056
     # one mode magnified, the others as filmed
     alone = _error(_shot(pattern, folder, gain=[10, 1, 1]), scene, [10, 1, 1], frames)
     print(f"the first mode x10, the others x1: {100 * alone:.2f} %")
-    assert alone < 0.066  # measured 6.03 %
+    assert alone < 0.064  # measured 5.84 % (6.03 % before)
 
 
 def test_gain_zero_holds_the_object_at_its_mean_position(struck):
@@ -99,8 +100,9 @@ def test_past_the_plate_the_modes_ring_on_as_the_truth_does(struck):
     err = _error(graph, scene, [1, 1, 1], held_out)
     inside = _error(graph, scene, [1, 1, 1], range(1001, 1161))
     print(f"continued over the held-out 80 frames: {100 * err:.2f} % (inside the analysed frames {100 * inside:.2f} %)")
-    # measured 5.37 % continued, 4.89 % inside (2026-12-20)
-    assert err < 0.059
+    # measured 5.55 % continued, 4.49 % inside (2026-12-22; 5.37 and 4.89 % before the shapes were
+    # compared as the flow measures them)
+    assert err < 0.061
     traj = graph.evaluate("motion", 1001)
     q = np.stack([traj.q(f) for f in range(1150, 1172)])
     jumps = np.abs(np.diff(q.real, axis=0))
@@ -193,3 +195,30 @@ def test_a_gain_of_the_wrong_length_is_refused_naming_the_node(struck):
     wrong = r"motion \(plate_motion\).*gain: expected one value or 3 \(one per mode\), got 2"
     with pytest.raises(NodeError, match=wrong):
         graph.evaluate("motion", 1001)
+
+
+def test_a_shape_is_measured_as_the_flow_reads_it():
+    """measured_shapes warps the rest frame by each part of a shape and reads it back through the
+    estimator: a uniform sub-pixel shift reads as the flow reads the frame shifted exactly (in the
+    Fourier domain), real and imaginary parts apart. (OpenCV's remap rounds positions to 1/32 px: a
+    0.05 px shift read 38 % too large.)"""
+    import cv2
+    import scipy.ndimage as ndi
+
+    from vfxmodal.math.flow import make_flow
+    from vfxmodal.math.plate_motion import measured_shapes
+
+    rng = np.random.default_rng(5)
+    rest = cv2.GaussianBlur(rng.random((96, 128)).astype(np.float32), (0, 0), 1.5)
+    flow = make_flow("phase", rest)
+    shape = np.zeros((1, 96, 128, 2), complex)
+    shape[0, ..., 0] = 1.0  # x, real
+    shape[0, ..., 1] = 0.5j  # y, imaginary
+    got = measured_shapes(shape, rest, flow.displacement, peak=0.05)[0].reshape(2, 96, 128)
+    inner = (slice(16, -16), slice(16, -16))
+    shifted = np.real(np.fft.ifft2(ndi.fourier_shift(np.fft.fft2(rest), (0, 0.05)))).astype(np.float32)
+    exact = np.median(flow.displacement(shifted)[0][inner]) / 0.05  # 0.989: the flow's own gain here
+    assert np.median(got[0].real[inner]) == pytest.approx(exact, rel=0.003)
+    assert np.median(got[1].imag[inner]) == pytest.approx(0.5 * exact, rel=0.01)
+    # each part on its own: the x shift reads (almost) no y motion and the y shift no x motion
+    assert np.abs(np.median(got[0].imag[inner])) < 0.01 and np.abs(np.median(got[1].real[inner])) < 0.01

@@ -299,14 +299,17 @@ def test_fork_magnify_scene_magnifies_the_filmed_tines_ten_times(real_dir, tmp_p
         if gain == 1:
             mse = ((rendered - filmed)[:, y0:y1, x0:x1] ** 2).mean(axis=(1, 2))
             psnr = 10 * np.log10(1 / mse)
-            # measured on the colour frames: worst 31.0 dB, median 35.6 dB (2026-12-20)
-            assert psnr.min() > 30 and np.median(psnr) > 34, psnr
+            print(f"x1 against the filmed plate on the tines: worst {psnr.min():.1f}, median {np.median(psnr):.1f} dB")
+            # measured on the colour frames: worst 36.5 dB, median 40.0 dB (2026-12-22; 31.0 and 35.6 dB
+            # before the modal filter compared the plate with the shapes as the flow measures them)
+            assert psnr.min() > 35.5 and np.median(psnr) > 39, psnr
         swings[gain] = np.ptp(_tine_centre(rendered[:, 80, 262:342]))  # the left tine, near its top
     film = np.ptp(_tine_centre(filmed[:, 80, 262:342]))
     print(f"the left tine swings {film:.2f} px as filmed, {swings[1]:.2f} px at x1, {swings[10]:.2f} px at x10")
-    # measured 2.22 px filmed, 2.87 at x1, 31.3 at x10 (2026-12-20): the render at x10 moves the tine
-    # 10.9 times its x1 motion; at x1 the tine's top moves 29 % more than filmed — the shape
-    # overstates the tines' tops against their stem (it varies 2.2-3.0 px across a rigid tine; the
-    # modal filter's global scale is right, 0.99: issue 19's shapes, not this node)
-    assert 9.5 < swings[10] / swings[1] < 11.5
-    assert 0.9 < swings[1] / film < 1.4
+    # measured 2.22 px filmed, 2.29 at x1, 23.2 at x10 (2026-12-22): the render at x10 moves the tine
+    # 10.1 times its x1 motion, and at x1 the tine's top moves 3 % more than filmed (29 % more, 2.87 px,
+    # when the modal filter compared the plate's displacements with the shapes through the contrast
+    # filter alone, which leaves out how the flow reads a dark tine's moving edges over its bands'
+    # width: the coordinate read 1.4 times too large)
+    assert 9.6 < swings[10] / swings[1] < 10.6
+    assert 0.95 < swings[1] / film < 1.12

@@ -38,7 +38,7 @@ from vfxmodal.math.extract import (
     with_objects,
 )
 from vfxmodal.math.flow import ContrastFilter, make_flow
-from vfxmodal.math.plate_motion import filtered_shapes, free_damping, plate_coordinates
+from vfxmodal.math.plate_motion import free_damping, measured_shapes, plate_coordinates
 from vfxmodal.math.pyramid import CORES
 from vfxmodal.progress import Progress
 from vfxmodal.values import ModeBank
@@ -292,22 +292,34 @@ def compute_mode_bank(
     )
 
 
-def bank_filter(bank: ModeBank) -> ContrastFilter:
-    """The contrast-weighted filter a bank's displacements went through, built again from its plate's
-    first frame and its settings (the same weights, σ and grid)."""
+def bank_measure(bank: ModeBank):
+    """The rest frame's luminance and the bank's own measurement of a frame against it: a frame
+    (H, W) → its filtered displacement (2, h, w), through the same estimator, weights, σ and grid
+    (built again from the plate's first frame and the bank's settings)."""
     s = bank.settings
-    _, filt = _flow_and_filter(
+    flow, filt = _flow_and_filter(
         bank.plate, s["method"], s["sigmaPixels"], bank.flow_options, bank.mask if bank.masked else None
     )
-    return filt
+    frames = bank.plate.iter_luma()
+    rest = next(frames)
+    frames.close()
+    region = getattr(flow, "region", None)
+
+    def measure(frame: np.ndarray) -> np.ndarray:
+        if region is None:
+            return filt.apply(flow.displacement(frame))
+        return filt.apply(flow.region_displacement(np.ascontiguousarray(frame[region])))
+
+    return rest, measure
 
 
 def filmed_motion(bank: ModeBank, modeset, *, after: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The modes' coordinates over the bank's frames (and ``after`` frames of free motion past them, at
     each mode's :func:`~vfxmodal.math.plate_motion.free_damping`):
     :func:`~vfxmodal.math.plate_motion.plate_coordinates` of the bank's displacements on the modes'
-    shapes through the bank's own filter. The modes must be of the bank's plate (its analysis frame)."""
-    shapes = filtered_shapes(modeset.stacked(), bank_filter(bank).apply)
+    shapes as the bank's own estimator and filter measure them. The modes must be of the bank's plate
+    (its analysis frame)."""
+    shapes = measured_shapes(modeset.stacked(), *bank_measure(bank))
     dampings = np.array([free_damping(m) for m in modeset.modes])
     return plate_coordinates(bank.volume, bank.weights, shapes, modeset.frequencies, dampings, bank.fps, after=after)
 

@@ -2,8 +2,9 @@
 it goes on after them.
 
 The bank keeps every frame's filtered displacement u(t) on its grid, against the analysis's first
-frame (the rest frame a render warps). The modes' shapes, passed through the same filter onto that
-grid, give every frame's modal coordinates by weighted least squares (the analysis's modal filter):
+frame (the rest frame a render warps). The modes' shapes, measured by the same estimator and filter
+onto that grid (the rest frame warped by each), give every frame's modal coordinates by weighted
+least squares (the analysis's modal filter):
 Re Σ φ_i q_i(t) is the object's filmed motion in the modes. Each coordinate is kept whole, not
 band-limited: on kicked and struck scenes a band around each mode loses 9–24 % of the true
 coordinate's motion (its onsets and the clip's own window), where the modal filter's noise is a few
@@ -28,16 +29,60 @@ import scipy.fft
 
 from vfxmodal.math.spectra import frame_blocks
 
+#: peak displacement (px) a shape is warped by to be measured: the flow is linear to 0.3 % from 0.01 to
+#: 1 px (a global sub-pixel shift on the demo bar, exact Fourier shift), so this is well inside it
+MEASURE_PEAK = 0.25
 
-def filtered_shapes(shapes: np.ndarray, apply) -> np.ndarray:
-    """Mode shapes (K, H, W, 2) complex through a bank's contrast filter ``apply`` ((2, H, W) →
-    (2, h, w), :meth:`~vfxmodal.math.flow.ContrastFilter.apply`): (K, 2·h·w) complex, x then y, in the
-    order of the bank's volume, so that they compare with its displacements as they were measured."""
+
+def measured_shapes(shapes: np.ndarray, rest: np.ndarray, measure, *, peak: float = MEASURE_PEAK) -> np.ndarray:
+    """Mode shapes as the bank's own estimator measures them: each (real and imaginary) part of a
+    shape warps the rest frame, and ``measure`` gives the filtered displacement it reads.
+
+    Parameters
+    ----------
+    shapes : ndarray of complex, shape (K, H, W, 2)
+        Displacement shapes, px per unit coordinate (x then y).
+    rest : ndarray of float32, shape (H, W)
+        The rest frame's luminance (the estimator's reference).
+    measure : callable
+        A frame (H, W) → the bank's filtered displacement (2, h, w) against ``rest``.
+    peak : float
+        The largest displacement (px) a part is warped by; the response is divided by its scale.
+
+    Returns
+    -------
+    ndarray of complex128, shape (K, 2·h·w)
+        x then y, in the order of the bank's volume, so that they compare with its displacements as
+        they were measured.
+
+    Notes
+    -----
+    A shape passed through the contrast filter alone leaves out what the estimator does to it: its
+    bands see an edge's motion a few pixels onto the still background beside it, and on the demo
+    bar the bank measured its true shapes at 0.965-0.986 of the filtered shapes' scale, 0.993-0.995
+    of the measured ones' (correlation 0.9994-0.9997 and 0.9998). The warp is a cubic spline
+    (OpenCV's remap rounds sub-pixel positions to 1/32 px: a 0.05 px shift read 38 % too large).
+    """
+    import scipy.ndimage as ndi
+
+    h, w = rest.shape
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    spline = ndi.spline_filter(np.asarray(rest, np.float64), order=3, mode="mirror")
     out = []
     for shape in shapes:
-        sh = np.moveaxis(shape, -1, 0)
-        re = apply(np.ascontiguousarray(sh.real, np.float32)).reshape(-1)
-        im = apply(np.ascontiguousarray(sh.imag, np.float32)).reshape(-1)
+        scale = peak / max(float(np.abs(shape).max()), 1e-30)
+        parts = []
+        for part in (shape.real, shape.imag):
+            if not np.any(part):
+                parts.append(None)
+                continue
+            coords = [yy - scale * part[..., 1], xx - scale * part[..., 0]]
+            warped = ndi.map_coordinates(spline, coords, order=3, prefilter=False, mode="mirror")
+            parts.append(np.asarray(measure(warped.astype(np.float32)), np.float64).reshape(-1) / scale)
+        size = next((p.size for p in parts if p is not None), None)
+        if size is None:
+            size = np.asarray(measure(np.asarray(rest, np.float32))).size
+        re, im = (np.zeros(size) if p is None else p for p in parts)
         out.append(re + 1j * im)
     return np.stack(out)
 
@@ -154,7 +199,7 @@ def plate_coordinates(
     weights : ndarray, shape (N,)
         The bank's pixel weights.
     shapes : ndarray of complex, shape (K, 2·N)
-        The modes' shapes through the bank's filter (:func:`filtered_shapes`).
+        The modes' shapes as the bank measures them (:func:`measured_shapes`).
     frequencies, dampings : ndarray, shape (K,)
         The modes' (damped) frequencies, Hz, and damping ratios.
     fps : float
