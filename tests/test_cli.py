@@ -50,6 +50,7 @@ def test_modes_command_writes_a_contract_mode_file_json_and_report(bar, tmp_path
         corr = abs(np.corrcoef(motion[:, 1 + k], truth)[0, 1])
         assert corr > 0.95, (m["frequency"], corr)  # measured 0.987, 0.974, 0.968 (MPEG-4, noise)
     assert "prediction check: " in res.stderr
+    assert "rendered from the prediction" in res.stderr and (tmp_path / "report" / "prediction.png").stat().st_size > 0
     # the object's matte beside the mode file: the bar (not the mask's every pixel), given back with --mask
     matte = read_mask(tmp_path / "modes.matte.png", Plate(video, fps=60))
     bar = scene.mask > 0.5

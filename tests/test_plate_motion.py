@@ -1,6 +1,7 @@
 """The plate's own motion: each mode's filmed coordinate (plate_motion), magnified, held at rest,
 continued past the plate's end and added to forces, against synthetic scenes whose motion is known."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -202,7 +203,6 @@ def test_a_shape_is_measured_as_the_flow_reads_it():
     estimator: a uniform sub-pixel shift reads as the flow reads the frame shifted exactly (in the
     Fourier domain), real and imaginary parts apart. (OpenCV's remap rounds positions to 1/32 px: a
     0.05 px shift read 38 % too large.)"""
-    import cv2
     import scipy.ndimage as ndi
 
     from vfxmodal.math.flow import make_flow
@@ -222,3 +222,28 @@ def test_a_shape_is_measured_as_the_flow_reads_it():
     assert np.median(got[1].imag[inner]) == pytest.approx(0.5 * exact, rel=0.01)
     # each part on its own: the x shift reads (almost) no y motion and the y shift no x motion
     assert np.abs(np.median(got[0].imag[inner])) < 0.01 and np.abs(np.median(got[1].real[inner])) < 0.01
+
+
+def test_the_reports_prediction_check_renders_the_held_out_frames(struck, tmp_path):
+    """``--report``'s prediction check renders the last third of the struck bar (it rings freely)
+    from the prediction, from the filmed motion and held still, against the real frames: the free
+    decay is predicted as well as it was filmed, and both beat holding the bar still."""
+    from vfxmodal import Plate, extract_modes, read_mask
+    from vfxmodal.app.report import motion_plot, rendered_check
+
+    scene, pattern, folder = struck
+    plate = Plate(pattern, fps=60)
+    analysis = extract_modes(plate, mask=read_mask(folder / "plate" / "mask.png", plate), count=3)
+    _, prediction = motion_plot(analysis, str(tmp_path / "motion.png"), str(tmp_path / "motion.csv"))
+    scores = rendered_check(analysis, prediction, str(tmp_path / "prediction.png"))
+    assert scores["frames"][0] >= 160 and len(scores["frames"]) == 12  # the last third of 240 frames
+    med = {k: float(np.median(scores[k])) for k in ("predicted", "filmed", "still")}
+    print({k: round(v, 2) for k, v in med.items()}, round(min(scores["predicted"]), 2))
+    # measured (2026-12-22) median 33.93 dB predicted, 33.94 filmed, 33.36 still; worst predicted 33.42
+    # (the bilinear warp of the bar's fine texture is what bounds the render, not the motion)
+    assert abs(med["predicted"] - med["filmed"]) < 0.1
+    assert med["predicted"] > med["still"] + 0.4
+    assert min(scores["predicted"]) > 33.0
+    # the real frame, the render and their difference side by side, on the bar's box
+    strip = cv2.imread(str(tmp_path / "prediction.png"))
+    assert strip.shape[1] == 3 * min(scene.mask.shape[1], (scene.mask > 0.5).any(axis=0).sum() + 16)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import os
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -136,12 +137,13 @@ def spectrum_plot(analysis: Analysis, path: str) -> None:
 HELD_OUT = 1 / 3
 
 
-def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[float, float]]:
+def motion_plot(analysis: Analysis, path: str, csv_path: str) -> tuple[list[tuple[float, float]], Prediction]:
     """Each mode's filmed motion over the clip (its coordinate × its largest |φ|: px at the pixel that
     moves most) as a PNG, with the prediction check: the last third predicted from the first two thirds
     alone — the mode's frequency and damping fitted on them, its state at their end — as its free
     motion (the shapes are the whole clip's). Writes the coordinates to ``csv_path`` and returns
-    (frequency, relative error of the prediction) per mode."""
+    (frequency, relative error of the prediction) per mode, and the prediction itself (for
+    :func:`rendered_check`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -156,10 +158,12 @@ def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[floa
     q, offset = filmed_motion(bank, analysis.modeset)
     peak = np.array([float(np.abs(m.shape).max()) for m in modes])
     px = (q + offset[None]).real * peak[None]
+    px_im = (q + offset[None]).imag * peak[None]
     t = np.arange(len(px)) / bank.fps
     split = int(round(len(px) * (1 - HELD_OUT)))
     fig, axes = plt.subplots(len(modes), 1, figsize=(10, 1.9 * len(modes) + 0.6), dpi=110, sharex=True, squeeze=False)
     errors = []
+    guessed = np.zeros((len(px) - split, len(modes)), complex)
     head = head_bank(bank, split)
     for k, (mode, ax) in enumerate(zip(modes, axes[:, 0], strict=True)):
         # the mode's frequency and damping from the first two thirds alone (a peak near the mode's)
@@ -170,6 +174,9 @@ def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[floa
             fitted = mode  # not found in the first part: the whole clip's (said in the title)
         guess, err = predicted(px[:, k], fitted.frequency, free_damping(fitted), bank.fps, split=split)
         errors.append((mode.frequency, err))
+        # the Hilbert part goes on the same way (an operating shape renders through both)
+        guess_im, _ = predicted(px_im[:, k], fitted.frequency, free_damping(fitted), bank.fps, split=split)
+        guessed[:, k] = (guess + 1j * guess_im) / max(peak[k], 1e-30)
         ax.plot(t, px[:, k], lw=0.6, color="#2b6cb0", label="filmed")
         ax.plot(t[split:], guess, lw=0.6, color="#c53030", ls="--", label="predicted from the first two thirds")
         ax.axvline(t[split], color="#718096", lw=0.6)
@@ -188,7 +195,75 @@ def motion_plot(analysis: Analysis, path: str, csv_path: str) -> list[tuple[floa
     plt.close(fig)
     header = "time_s," + ",".join(f"mode_{k}_px" for k in range(len(modes)))
     np.savetxt(csv_path, np.column_stack([t, px]), delimiter=",", header=header, comments="", fmt="%.7g")
-    return errors
+    return errors, Prediction(split, guessed, (q + offset[None])[split:])
+
+
+@dataclass
+class Prediction:
+    """The prediction check's coordinates over the held-out frames: ``split`` is the first of them
+    (0-based in the clip), ``predicted`` and ``filmed`` (F, K) complex, against the rest frame."""
+
+    split: int
+    predicted: np.ndarray
+    filmed: np.ndarray
+
+
+#: frames of the held-out part the rendered check renders (evenly spaced), and the margin (px) of the
+#: object's box it is scored over
+RENDERED_FRAMES = 12
+BOX_MARGIN = 8
+
+
+def rendered_check(analysis: Analysis, prediction: Prediction, path: str) -> dict:
+    """The prediction check in pictures: held-out frames rendered as a shot renders them (the rest
+    frame warped by the modes' motion over the live plate, the filmed object taken out under it) from
+    the predicted coordinates and from the filmed ones, each against the real frame on the object's
+    box (PSNR of display-encoded RGB), beside the object held still at rest. The filmed coordinates'
+    render says how far the basis itself reproduces the plate, the predicted one's how far it predicts
+    it, and the still one what the plate's noise and the object's motion cost when nothing is
+    predicted. Writes ``path``: the real frame, the prediction's render and their difference (×8) at
+    the prediction's worst frame. Returns ``{"predicted": [dB...], "filmed": [...], "still": [...],
+    "frames": [...]}`` (0-based clip frames)."""
+    from vfxmodal.math.colour import linear_to_srgb
+    from vfxmodal.math.synthesis import ModalBasis, clean_plate, element, over_clean, splat, support
+
+    bank, modeset = analysis.bank, analysis.modeset
+    plate = bank.plate
+    numbers = plate.frame_numbers
+    rest = plate.read_linear_rgb(numbers[0], alpha=True)
+    basis = ModalBasis(modeset, rest.shape[:2])
+    objects = modeset.objects
+    matte = (objects > 0).astype(np.float32) if objects is not None else support(basis.shapes)
+    clean, weight = clean_plate(rest, matte)
+    ys, xs = np.nonzero(matte.any(axis=1))[0], np.nonzero(matte.any(axis=0))[0]
+    h, w = matte.shape
+    box = np.s_[
+        max(0, ys[0] - BOX_MARGIN) : min(h, ys[-1] + 1 + BOX_MARGIN),
+        max(0, xs[0] - BOX_MARGIN) : min(w, xs[-1] + 1 + BOX_MARGIN),
+    ]
+    held = len(prediction.predicted)
+    picks = np.unique(np.linspace(0, held - 1, min(RENDERED_FRAMES, held)).round().astype(int))
+    scores = {"predicted": [], "filmed": [], "still": [], "frames": [int(prediction.split + i) for i in picks]}
+    zero = np.zeros(prediction.predicted.shape[1], complex)
+    worst = None
+    for i in picks:
+        number = numbers[prediction.split + i]
+        live = over_clean(plate.read_linear_rgb(number, alpha=True), clean, weight)
+        real = plate.read_rgb(number)[box]
+        for name, q in (("predicted", prediction.predicted[i]), ("filmed", prediction.filmed[i]), ("still", zero)):
+            d = basis.displacement(q)
+            fwd, holes = splat(d)
+            rgba, _ = element(rest, d, fwd, holes, matte, live=live, background="plate")
+            shown = np.clip(linear_to_srgb(rgba[box][:, :, :3]), 0, 1)
+            db = 10 * np.log10(1 / max(float(((shown - real) ** 2).mean()), 1e-12))
+            scores[name].append(db)
+            if name == "predicted" and (worst is None or db < worst[0]):
+                worst = (db, real, shown)
+    _, real, shown = worst
+    diff = np.clip(np.abs(shown - real) * 8, 0, 1)
+    strip = np.concatenate([real, shown, diff], axis=1)
+    cv2.imwrite(path, cv2.cvtColor((strip * 255 + 0.5).astype(np.uint8), cv2.COLOR_RGB2BGR))
+    return scores
 
 
 def write_report(analysis: Analysis, folder: str) -> list[str]:
@@ -226,8 +301,17 @@ def write_report(analysis: Analysis, folder: str) -> list[str]:
     rest = analysis.bank.plate.read_rgb()
     cv2.imwrite(sheet, cv2.cvtColor(contact_sheet(analysis, rest), cv2.COLOR_RGB2BGR))
     motion, motion_csv = os.path.join(folder, "motion.png"), os.path.join(folder, "motion.csv")
-    for freq, err in motion_plot(analysis, motion, motion_csv):
+    errors, prediction = motion_plot(analysis, motion, motion_csv)
+    for freq, err in errors:
         log.info(
             "prediction check: %.5g Hz, the last third of the clip predicted within %.0f %% (RMS)", freq, 100 * err
         )
-    return [spec_png, csv, cands, sheet, motion, motion_csv]
+    rendered = os.path.join(folder, "prediction.png")
+    scores = rendered_check(analysis, prediction, rendered)
+    log.info(
+        "prediction check: the last third rendered from the prediction is the real frames' on the object's box "
+        "within %.1f dB PSNR (worst frame), %.1f dB (median); rendered from the filmed motion %.1f / %.1f dB; "
+        "the object held still %.1f / %.1f dB",
+        *(f(scores[k]) for k in ("predicted", "filmed", "still") for f in (min, np.median)),
+    )
+    return [spec_png, csv, cands, sheet, motion, motion_csv, rendered]
