@@ -240,6 +240,48 @@ def test_the_readmes_blocks_run_as_written_in_order(real_dir, tmp_path, fork_cac
     ).exists()
 
 
+def test_fork_continue_scene_rings_on_past_the_analysed_frames_as_the_real_tines_do(real_dir, tmp_path, fork_cache):
+    """scenes/fork_continue.yaml: measured on plate frames 1-1000 alone, the tines continued over the
+    next 32 frames (two cycles) are the real frames' on the tines' box, without a seam at the last
+    analysed frame."""
+    import OpenEXR
+
+    from vfxmodal.graph.render_loop import render
+    from vfxmodal.graph.shot import load_shot
+    from vfxmodal.math.colour import linear_to_srgb
+
+    scene = Path(__file__).resolve().parents[1] / "scenes" / "fork_continue.yaml"
+    frames = list(range(1993, 2033))  # 8 analysed frames, then 32 continued (plate frames 1001-1032)
+    graph = load_shot(scene, variables={"FOOTAGE": str(real_dir), "OUT": str(tmp_path)}, cache_dir=fork_cache)
+    assert not render(graph, frames=frames).failed
+    plate = Plate(real_dir / "tuningfork_64hz_1000fps.mp4", fps=1000, frame_range="993-1032")
+    filmed = np.stack([f for f in plate.iter_luma()])
+    luma = np.array([0.2126, 0.7152, 0.0722], np.float32)
+    rendered = []
+    for f in frames:
+        ch = OpenEXR.File(str(tmp_path / f"fork_continue.{f}.exr"), separate_channels=True).channels()
+        rendered.append(
+            np.clip(linear_to_srgb(np.dstack([ch[c].pixels for c in "RGB"]).astype(np.float32)), 0, 1) @ luma
+        )
+    rendered = np.stack(rendered)
+    y0, y1, x0, x1 = 40, 220, 240, 400  # the tines' box
+    psnr = 10 * np.log10(1 / ((rendered - filmed)[8:, y0:y1, x0:x1] ** 2).mean(axis=(1, 2)))
+    tine, real = _tine_centre(rendered[:, 80, 262:342]), _tine_centre(filmed[:, 80, 262:342])
+    corr = float(np.corrcoef(tine[8:], real[8:])[0, 1])
+    wave = np.exp(-2j * np.pi * 64.03 * np.arange(32) / 1000)  # the tines' 64 Hz motion over the 32 frames
+    amp = [2 * abs(np.mean((x[8:] - x[8:].mean()) * wave)) for x in (tine, real)]
+    print(
+        f"continued: PSNR worst {psnr.min():.1f} dB, median {np.median(psnr):.1f} dB; the left tine's 64 Hz "
+        f"amplitude {amp[0]:.3f} px (filmed {amp[1]:.3f}), correlation {corr:.3f}"
+    )
+    # measured (2026-12-22): worst 35.7 dB, median 38.0 dB; amplitude 1.037 px, filmed 1.116 (0.93: near
+    # its top the tine's shape is 7-9 % low against its middle, issue 19), correlation 0.991
+    assert psnr.min() > 34.5 and np.median(psnr) > 37
+    assert 0.9 < amp[0] / amp[1] < 1.1 and corr > 0.98
+    steps = np.abs(np.diff(tine))
+    assert steps[7] < 1.5 * max(steps[:7].max(), steps[8:15].max())  # no seam between 2000 and 2001
+
+
 def test_the_cranes_slow_sway_is_pointed_to_not_passed_over_in_silence(real_dir, tmp_path, capsys):
     """A crane swaying at about 0.2 Hz for two cycles (24 fps, 215 frames, bins of 0.112 Hz): too few
     cycles to tell from drift, so no mode, but the error and the report say where the motion is and
