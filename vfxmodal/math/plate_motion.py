@@ -29,8 +29,8 @@ import scipy.fft
 
 from vfxmodal.math.spectra import frame_blocks
 
-#: peak displacement (px) a shape is warped by to be measured: the flow is linear to 0.3 % from 0.01 to
-#: 1 px (a global sub-pixel shift on the demo bar, exact Fourier shift), so this is well inside it
+#: peak displacement (px) a shape is warped by to be measured: inside the flow's linear range (on the
+#: demo bar it reads 0.9970-0.9972 of a global sub-pixel shift, an exact Fourier shift, from 0.01 to 1 px)
 MEASURE_PEAK = 0.25
 
 
