@@ -248,8 +248,9 @@ def rendered_check(analysis: Analysis, prediction: Prediction, path: str) -> dic
     worst = None
     for i in picks:
         number = numbers[prediction.split + i]
-        live = over_clean(plate.read_linear_rgb(number, alpha=True), clean, weight)
-        real = plate.read_rgb(number)[box]
+        frame = plate.read_linear_rgb(number, alpha=True)
+        real = np.clip(linear_to_srgb(frame[box][:, :, :3]), 0, 1)  # encoded as the renders are (one read)
+        live = over_clean(frame, clean, weight)
         for name, q in (("predicted", prediction.predicted[i]), ("filmed", prediction.filmed[i]), ("still", zero)):
             d = basis.displacement(q)
             fwd, holes = splat(d)
