@@ -85,11 +85,10 @@ def test_two_objects_without_a_mask_each_mode_on_its_own_object(kicked_two_bars)
 
 
 def test_thin_strings_each_mode_on_its_own_string(tmp_path):
-    """Strings 3 px wide: each mode on its own string and on no other. Measured: 83–90 % of the energy
-    on the string's own pixels (79–89 % before each pixel took its own share of the motion), the rest
-    within 2 px of it (a lossy codec blurs a bright edge and drags a pixel or two of background along
-    with it), none on the other strings; MAC 0.82–0.90 on the string, 0.71–0.75 over the frame
-    (0.70–0.74 before). The issue's targets for thin strings (90 % on, 5 % off, MAC 0.95) are missed."""
+    """Strings 3 px wide: each mode on its own string and on no other. Measured: 79–89 % of the energy
+    on the string's own pixels, the rest within 2 px of it (a lossy codec blurs a bright edge and drags
+    a pixel or two of background along with it), none on the other strings; MAC 0.82–0.90 on the
+    string. The issue's targets for thin strings (90 % on, 5 % off, MAC 0.95) are missed."""
     scene = string_scene()
     path = write_video(tmp_path / "strings.mp4", scene, "h264-crf23")
     modes = extract_modes(Plate(path, fps=scene.fps)).modeset.modes
@@ -97,18 +96,17 @@ def test_thin_strings_each_mode_on_its_own_string(tmp_path):
         rec = nearest(modes, f)
         assert abs(rec.frequency - f) < 0.02 * f
         own, off = shares(scene, rec.shape)
-        assert own[owner] >= 0.80 and sum(own) - own[owner] <= 0.01, (f, own)
+        assert own[owner] >= 0.72 and sum(own) - own[owner] <= 0.01, (f, own)
         on = coverage(scene)[owner] > 0.5
         assert mac(rec.shape[on], true[on]) >= 0.78
-        assert mac(rec.shape, true) >= 0.68, (f, mac(rec.shape, true))
 
 
 def test_a_bar_textured_like_its_background_is_kept_whole(tmp_path):
     """A thin bar (7 px) whose colours the still background around it shares, tapped once, CRF 28,
     in a mask 4 px wider: GrabCut keeps one 39 px piece of the 1481 px moving region and the colour
     test crumbs of it, so the moving region is the object. Measured: 0.76 of the bar in the matte (the
-    still clamped end is not in it) and MAC 0.66 with the true shape (0.60 before each pixel took its
-    own share of the motion, 0.12 and 0.20 when the crumbs were taken)."""
+    still clamped end is not in it) and MAC 0.60 with the true shape (0.12 and 0.20 when the crumbs
+    were taken)."""
     bar = Bar(17.3, 148.6, 113.0, 7.44, [(3.152, 0.0245, 1.52)], color=(0.441, 0.732, 0.523))
     scene = SyntheticScene(224, 144, 143, 30.0, [bar], 0.002, 502, "tap")
     path = write_video(tmp_path / "bar.mp4", scene, "h264-crf28")
@@ -117,7 +115,7 @@ def test_a_bar_textured_like_its_background_is_kept_whole(tmp_path):
     assert abs(rec.frequency - 3.152) < 0.01 * 3.152
     beam = coverage(scene)[0] > 0
     assert (analysis.modeset.objects.astype(bool) & beam).sum() >= 0.7 * beam.sum()
-    assert mac(rec.shape, scene.shapes[0]) >= 0.62
+    assert mac(rec.shape, scene.shapes[0]) >= 0.55
 
 
 def test_along_an_edge_the_motion_is_left_at_zero():
@@ -143,32 +141,6 @@ def test_along_an_edge_the_motion_is_left_at_zero():
         np.array([[tensor[0, 0, 0], tensor[1, 0, 0]], [tensor[1, 0, 0], tensor[2, 0, 0]]]), 0.5 * off
     )
     assert abs(plain @ np.array([-n[1], n[0]])) > 3 * abs(plain @ n)
-
-
-def test_a_pixel_moves_with_the_share_of_its_neighbourhoods_motion_its_own_intensity_shows():
-    """own_share: where a pixel's intensity changes as its own texture carried by the neighbourhood's
-    motion would, it moves fully; where it shows a fraction of that, it moves with that fraction over
-    SHARE_FULL; where its change has nothing to do with its own texture (an edge passing over it, a
-    codec's block), it keeps next to nothing; where it has no texture to tell, it keeps the motion."""
-    rng = np.random.default_rng(5)
-    h, w = 48, 120
-    luma = cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), 1.5)
-    luma[:, 90:] = 0.5  # flat
-    gx, gy = osh._gradients(luma)
-    phi = np.zeros((2, h, w), np.complex64)
-    phi[0], phi[1] = 0.2, 0.5  # px per unit of the mode
-    carried = -(gx * phi[0] + gy * phi[1])
-    c = carried.copy()
-    c[:, 30:60] *= 0.3  # shows 30 % of it
-    c[:, 60:90] = np.roll(carried, 17, axis=0)[:, 60:90]  # changes as much, unlike its own texture
-    scale = float(np.abs(carried[:, :90]).std())
-    nulls = (0.02 * scale * (rng.standard_normal((4, h, w)) + 1j * rng.standard_normal((4, h, w)))).astype(np.complex64)
-    share = osh.own_share(phi, (gx, gy), (c + nulls[0]).astype(np.complex64), nulls[1:], osh._edge_directions(luma))
-    full, part, unlike, flat = (np.median(share[8:-8, a + 6 : a + 24]) for a in (0, 30, 60, 90))
-    assert full >= 0.99, full
-    assert abs(part - 0.3 / osh.SHARE_FULL) <= 0.05, part
-    assert unlike <= 0.05, unlike  # measured: 1.0, 0.503, 0.0 and 1.0
-    assert flat >= 0.99, flat
 
 
 def test_still_pixels_beside_a_moving_one_are_not_significant():

@@ -113,15 +113,6 @@ APERTURE_LO, APERTURE_HI = 0.1, 0.3
 #: a pixel just outside the matte moves with the object when its colour is at least this far from the
 #: still background's towards the object's (it is partly covered: the object's anti-aliased edge)
 EDGE_COVER = 0.3
-#: edge directions the along-edge smoothing tells apart (over π)
-EDGE_ORIENTATIONS = 8
-#: σ (px) along the rest frame's edges over which a pixel's own share of the motion is measured
-SHARE_ALONG = 4.0
-#: the share of its neighbourhood's motion from which a pixel moves fully with it (less: in
-#: proportion): an object's own edges show 0.9-1 of it (a moving edge's change saturates a little,
-#: the demo bar's edges 0.95 on average), the pixels beside a 4 px string that its edge passes over or
-#: the codec's blocks carry along 0.27-0.4 (scene family, seed 202134)
-SHARE_FULL = 0.6
 #: bytes of projections accumulated at once; a larger frame is projected a band of rows per pass
 PROJECTION_BYTES = 256 * 2**20
 
@@ -271,53 +262,27 @@ def _gradients(luma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def _edge_directions(luma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each pixel's edge direction, quantised to :data:`EDGE_ORIENTATIONS` steps over π (int (h, w)),
-    and whether the rest frame has an edge there (the structure tensor's coherence over 2 px
-    is over 0.5; bool (h, w))."""
+def _along_edges(img: np.ndarray, luma: np.ndarray, sigma: float, orientations: int = 8) -> np.ndarray:
+    """``img`` smoothed along the rest frame's edges (a line Gaussian of σ ``sigma`` along each pixel's
+    edge direction, 0.7 px across), where the frame has an edge; ``img`` elsewhere."""
     gx, gy = _gradients(luma)
     jxx = cv2.GaussianBlur(gx * gx, (0, 0), 2.0)
     jxy = cv2.GaussianBlur(gx * gy, (0, 0), 2.0)
     jyy = cv2.GaussianBlur(gy * gy, (0, 0), 2.0)
     edge = 0.5 * np.arctan2(2 * jxy, jxx - jyy) + np.pi / 2  # the edge runs across the dominant gradient
     coherence = np.hypot(jxx - jyy, 2 * jxy) / np.maximum(jxx + jyy, 1e-12)
-    step = np.pi / EDGE_ORIENTATIONS
-    return np.mod(np.rint(edge / step), EDGE_ORIENTATIONS).astype(int), coherence > 0.5
-
-
-def _line_blurs(img: np.ndarray, directions: tuple[np.ndarray, np.ndarray], sigma: float):
-    """(the edge pixels of one direction, ``img`` under a line Gaussian of σ ``sigma`` along it and
-    0.7 px across) for each direction some edge pixel has."""
-    which, edge = directions
     r = int(np.ceil(3 * sigma))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1].astype(np.float32)
-    img = np.ascontiguousarray(img, np.float32)
-    for i in range(EDGE_ORIENTATIONS):
-        sel = (which == i) & edge
-        if not sel.any():
-            continue
-        a = i * np.pi / EDGE_ORIENTATIONS
+    out = img.copy()
+    step = np.pi / orientations
+    which = np.mod(np.rint(edge / step), orientations).astype(int)
+    for i in range(orientations):
+        a = i * step
         along, across = xx * np.cos(a) + yy * np.sin(a), -xx * np.sin(a) + yy * np.cos(a)
         kern = np.exp(-0.5 * (along / sigma) ** 2 - 0.5 * (across / 0.7) ** 2)
-        yield sel, cv2.filter2D(img, cv2.CV_32F, kern / kern.sum(), borderType=cv2.BORDER_REFLECT)
-
-
-def _along_edges(img: np.ndarray, luma: np.ndarray, sigma: float) -> np.ndarray:
-    """``img`` raised to its smoothing along the rest frame's edges (a line Gaussian of σ ``sigma``
-    along each pixel's edge direction, 0.7 px across) where the frame has an edge; ``img`` elsewhere."""
-    out = img.copy()
-    for sel, smooth in _line_blurs(img, _edge_directions(luma), sigma):
+        smooth = cv2.filter2D(img, cv2.CV_32F, kern / kern.sum(), borderType=cv2.BORDER_REFLECT)
+        sel = (which == i) & (coherence > 0.5)
         out[sel] = np.maximum(out[sel], smooth[sel])
-    return out
-
-
-def _smooth_along(img: np.ndarray, directions: tuple[np.ndarray, np.ndarray], sigma: float) -> np.ndarray:
-    """``img`` (h, w) or (h, w, channels) smoothed along the rest frame's edges (as
-    :func:`_along_edges`) where it has one, over 0.7 px isotropically elsewhere: an edge's profile
-    across it is kept."""
-    out = cv2.GaussianBlur(np.ascontiguousarray(img, np.float32), (0, 0), 0.7)
-    for sel, smooth in _line_blurs(img, directions, sigma):
-        out[sel] = smooth[sel]
     return out
 
 
@@ -583,48 +548,6 @@ def edge_reach(matte: np.ndarray, rgb: np.ndarray, sigma: float = 3.0) -> np.nda
     return matte | (ring & (cover >= EDGE_COVER) & ((d * d).sum(axis=2) > 1e-4))
 
 
-def own_share(
-    phi: np.ndarray,
-    gradients: tuple[np.ndarray, np.ndarray],
-    c: np.ndarray,
-    nulls: np.ndarray,
-    directions: tuple[np.ndarray, np.ndarray],
-) -> np.ndarray:
-    """How much of its neighbourhood's motion each pixel moves with, in [0, 1] (h, w): its own
-    intensity's share of it over :data:`SHARE_FULL`, at most 1.
-
-    Parameters
-    ----------
-    phi : ndarray of complex, shape (2, h, w)
-        The mode's displacement solved over each pixel's neighbourhood (px per unit of the mode).
-    gradients : (ndarray, ndarray)
-        The rest frame's ∂I/∂x, ∂I/∂y (h, w).
-    c : ndarray of complex, shape (h, w)
-        Each pixel's intensity change per unit of the mode (:func:`coefficients`).
-    nulls : ndarray of complex, shape (J, h, w)
-        The same projection on the mode's null kernels (its noise).
-    directions
-        The rest frame's edge directions (:func:`_edge_directions`).
-
-    Moving with the neighbourhood, a pixel's intensity changes by ĉ = −∇I·φ (its own texture carried
-    along). The share is the least-squares gain of c on ĉ, Re(c ĉ*)/|ĉ|², with :data:`SIGNIFICANT`
-    times the pixel's noise added to both terms (where ĉ is under the noise, the pixel tells nothing
-    and keeps its neighbourhood's motion: a textureless inside), both terms smoothed along the rest
-    frame's edges over :data:`SHARE_ALONG` px (an edge's profile across it is kept). A pixel beside a
-    thin object whose intensity changes because the object's edge passes over it, or because the
-    codec spreads the edge's change through its block, shows little of its own texture moving, and
-    so takes little of the object's motion; the object's own pixels show most of it (a moving edge's
-    change saturates a little), and from :data:`SHARE_FULL` move fully.
-    """
-    gx, gy = gradients
-    chat = -(gx * phi[0] + gy * phi[1])
-    noise = SIGNIFICANT * (np.median(np.abs(nulls) ** 2, axis=0) if len(nulls) else np.zeros(c.shape))
-    terms = np.dstack([np.real(c * np.conj(chat)) + noise, np.abs(chat) ** 2 + noise])
-    smooth = _smooth_along(terms, directions, SHARE_ALONG)  # both at once (OpenCV filters channels alike)
-    num, den = smooth[..., 0], smooth[..., 1]
-    return np.clip(num / np.maximum(den, 1e-30) / SHARE_FULL, 0.0, 1.0).astype(np.float32)
-
-
 def aperture_shapes(
     c: np.ndarray, nulls: list[np.ndarray], luma: np.ndarray, matte: np.ndarray, support: np.ndarray | None = None
 ) -> np.ndarray:
@@ -646,8 +569,7 @@ def aperture_shapes(
     The optical-flow constraint ∇I·φ = −c is solved over Gaussian neighbourhoods of
     :data:`SHAPE_SCALES` inside the matte, each connected part of it on its own (a normalised
     convolution: only that part's pixels take part): the finer where it has information (a tenth of
-    the object's median or more), the wider elsewhere; each pixel then takes the share of that
-    motion its own intensity shows (:func:`own_share`). Zero outside ``support``.
+    the object's median or more), the wider elsewhere. Zero outside ``support``.
     """
     gx, gy = _gradients(luma)
     support = matte if support is None else support
@@ -674,12 +596,6 @@ def aperture_shapes(
         tensor = np.stack([cx * cx, cx * cy, cy * cy]) * weight
         grad = np.stack([cx, cy]) * weight
         tensors = {sigma: _blur(tensor, sigma) for sigma in SHAPE_SCALES}  # the same for every mode
-        # the share is wanted on the part only: its box and the reach of the smoothing around it
-        near = int(np.ceil(3 * SHARE_ALONG)) + 1
-        inner = tuple(
-            slice(max(0, a.start - o.start - near), a.stop - o.start + near) for a, o in zip(sl, (ys, xs), strict=True)
-        )
-        directions = _edge_directions(luma[ys, xs][inner])
         for k in range(len(c)):
             rhs = -grad * c[k][ys, xs][None]
             nk = nulls[k][:, ys, xs] if len(nulls[k]) else np.zeros((0, *part.shape), np.complex64)
@@ -692,13 +608,6 @@ def aperture_shapes(
                     continue
                 trust = np.clip(info / max(0.1 * ref, 1e-30), 0.0, 1.0)
                 phi = trust * finer + (1 - trust) * phi
-            phi[(slice(None), *inner)] *= own_share(
-                phi[(slice(None), *inner)],
-                (cx[inner], cy[inner]),
-                c[k][ys, xs][inner],
-                nk[(slice(None), *inner)],
-                directions,
-            )[None]
             out[k, ys, xs][part] = np.moveaxis(phi, 0, -1)[part]
     return out
 
