@@ -14,6 +14,7 @@ import pytest
 from vfxmodal import Plate, extract_modes
 from vfxmodal.io.synthetic_plates import write_video
 from vfxmodal.math import object_shapes as osh
+from vfxmodal.math.modal_fit import band_limited
 from vfxmodal.math.shapes import mac
 from vfxmodal.math.synthetic import (
     Bar,
@@ -141,6 +142,114 @@ def test_along_an_edge_the_motion_is_left_at_zero():
         np.array([[tensor[0, 0, 0], tensor[1, 0, 0]], [tensor[1, 0, 0], tensor[2, 0, 0]]]), 0.5 * off
     )
     assert abs(plain @ np.array([-n[1], n[0]])) > 3 * abs(plain @ n)
+
+
+def test_a_pixel_moves_with_the_share_of_its_neighbourhoods_motion_its_own_intensity_shows():
+    """own_share: where a pixel's intensity changes as its own texture carried by the neighbourhood's
+    motion would, it moves fully; where it shows a fraction of that, it moves with that fraction over
+    SHARE_FULL; where its change has nothing to do with its own texture (an edge passing over it, a
+    codec's block), it keeps next to nothing; where it has no texture to tell, it keeps the motion."""
+    rng = np.random.default_rng(5)
+    h, w = 48, 120
+    luma = cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), 1.5)
+    luma[:, 90:] = 0.5  # flat
+    gx, gy = osh._gradients(luma)
+    phi = np.zeros((2, h, w), np.complex64)
+    phi[0], phi[1] = 0.2, 0.5  # px per unit of the mode
+    carried = -(gx * phi[0] + gy * phi[1])
+    c = carried.copy()
+    c[:, 30:60] *= 0.3  # shows 30 % of it
+    c[:, 60:90] = np.roll(carried, 17, axis=0)[:, 60:90]  # changes as much, unlike its own texture
+    scale = float(np.abs(carried[:, :90]).std())
+    nulls = (0.02 * scale * (rng.standard_normal((4, h, w)) + 1j * rng.standard_normal((4, h, w)))).astype(np.complex64)
+    share = osh.own_share(phi, luma, (c + nulls[0]).astype(np.complex64), nulls[1:], osh._edge_directions(luma))
+    full, part, unlike, flat = (np.median(share[8:-8, a + 6 : a + 24]) for a in (0, 30, 60, 90))
+    assert full >= 0.99, full
+    assert abs(part - 0.3 / osh.SHARE_FULL) <= 0.05, part
+    assert unlike <= 0.05, unlike  # measured: 1.0, 0.503, 0.0 and 1.0
+    assert flat >= 0.99, flat
+
+
+def test_the_share_is_read_about_the_objects_mean_position():
+    """The rest frame is the plate's first, where the object stands displaced by its motion at that
+    frame; the intensity coefficients are changes about its mean position. centre() moves the rest
+    frame back, so a texture carried fully shows its full share even when the first frame is
+    displaced by as much as the motion's amplitude (a fork struck before the clip starts)."""
+    rng = np.random.default_rng(8)
+    h, w = 64, 64
+    mean = cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), 1.5)
+    phi = np.zeros((2, h, w), np.complex64)
+    phi[0] = 40.0 * np.exp(0.4j)  # px per unit of the mode
+    z0 = 0.025 * np.exp(0.3j)  # the coordinate at the first frame: Re(phi z0) = 0.98 px
+    first = osh.centre(mean, [phi], [-z0])  # the first frame: the mean picture displaced by u0
+    gx, gy = osh._gradients(mean)
+    c = -(gx * phi[0] + gy * phi[1])  # the change about the mean position
+    nulls = np.zeros((1, h, w), np.complex64) + 1e-6
+    directions = osh._edge_directions(mean)
+    inner = np.s_[8:-8, 8:-8]
+    centred = osh.own_share(phi, osh.centre(first, [phi], [z0]), c, nulls, directions)
+    plain = osh.own_share(phi, first, c, nulls, directions)
+    # measured: every pixel 1.0 about the mean position; read from the displaced frame itself,
+    # 12.4 % of the pixels keep less than 0.9 of their motion
+    assert (centred[inner] < 0.99).mean() < 0.01
+    assert (plain[inner] < 0.9).mean() > 0.08
+
+
+def test_the_first_frame_is_moved_to_the_objects_mean_position():
+    """first_coordinates and centre together: an object ringing from a strike before the clip began,
+    then kicked at random, is measured against the first frame (q(0) = 0); the first frame moved by
+    Σ Re(φ z(0)) is the picture at the mean position, whatever the kicks did in between."""
+    rng = np.random.default_rng(11)
+    fps, t, f = 60.0, 600, 1.9
+    w0, zeta = 2 * np.pi * f, 0.01
+    y, v = np.zeros(t), 0.0
+    y[0] = 1.0  # struck before the clip starts
+    for i in range(1, t):  # kicked at random
+        v += (
+            -(w0**2) * y[i - 1] / fps
+            - 2 * zeta * w0 * v / fps
+            + (rng.standard_normal() * 3 if rng.random() < 0.05 else 0)
+        )
+        y[i] = y[i - 1] + v / fps
+    q = (y - y[0])[:, None]  # against the first frame
+    a = 1.5  # px of motion per unit of q
+    half = osh.fit_band(np.array([f]), 0, fps / t)
+    norm = np.linalg.norm(band_limited(q[:, 0], fps, f, half))
+    start = osh.first_coordinates(q, fps, np.array([f]), fps / t)
+    xx = np.arange(200, dtype=np.float32)[None]
+    rows = rng.uniform(0, 2 * np.pi, (40, 1))
+
+    def shifted(s):  # the texture (smooth: a cubic warp of it is exact to 10⁻⁴) moved s px right
+        return (0.5 + 0.2 * np.sin(2 * np.pi * (xx - s) / 23 + rows)).astype(np.float32)
+
+    tex = shifted(0.0)
+    phi = np.zeros((2, 40, 200), np.complex64)
+    phi[0] = a * norm  # px per unit of the kernels' z
+    centred = osh.centre(tex, [phi], start)
+    mean_position = shifted(a * q[:, 0].mean())
+    inner = np.s_[4:-4, 20:-20]
+    err = np.abs(centred - mean_position)[inner].max()
+    moved = np.abs(tex - mean_position)[inner].max()
+    assert abs(a * q[:, 0].mean()) > 0.5  # the first frame stands well off the mean position
+    assert err < 0.02 * moved, (err, moved)  # measured 1.1 % of it (the cubic warp); 100 % unmoved
+
+
+def test_a_pixel_whose_colour_shows_the_object_is_the_objects():
+    """shows_object: a bar's anti-aliased edge (a third covered or more) and the bar beside it show
+    the object; the textured background inside the matte and just outside it does not, and pixels
+    with no still background within about 2σ (7 px) are not told (the share decides there)."""
+    rng = np.random.default_rng(9)
+    h, w = 60, 80
+    bg = (0.5 + 0.05 * rng.standard_normal((h, w, 1))) * np.array([0.55, 0.7, 0.95], np.float32)
+    alpha = np.clip(np.arange(w, dtype=np.float32) - 39.6, 0, 1)[None, :, None] * np.ones((h, 1, 1), np.float32)
+    rgb = (alpha * np.array([0.6, 0.4, 0.2], np.float32) + (1 - alpha) * bg).astype(np.float32)
+    matte = np.zeros((h, w), bool)
+    matte[:, 38:] = True  # two columns of background inside it (as a codec drags them along)
+    shown = osh.shows_object(matte, rgb)
+    assert shown[5:-5, 40].all()  # 40 % covered
+    assert shown[5:-5, 41:43].all()
+    assert not shown[5:-5, 36:40].any()  # background inside the matte and the ring just outside it
+    assert not shown[5:-5, 44:].any()  # 8 px and more from the still background: not told
 
 
 def test_still_pixels_beside_a_moving_one_are_not_significant():

@@ -36,6 +36,11 @@ every pixel whether its **own intensity** changes in time with each selected mod
    is kept only where it carries at least 10–30 % of the stronger one's information and its
    projection rises above the nulls'. Where the object has no texture of its own, the solution of
    a wider neighbourhood (still inside the matte) fills in.
+5. **Each pixel's own share** (:func:`own_share`): the neighbourhood's motion is the part's, and the
+   matte holds a rim of background beside a thin object (pixels its edge passes over, pixels the
+   codec changes with the edge's). A pixel moves with the share of that motion its own texture,
+   carried by it, would explain of its intensity change (read about the object's mean position,
+   :func:`centre`), unless its colour shows the object (:func:`shows_object`: an anti-aliased edge).
 
 References
 ----------
@@ -113,6 +118,15 @@ APERTURE_LO, APERTURE_HI = 0.1, 0.3
 #: a pixel just outside the matte moves with the object when its colour is at least this far from the
 #: still background's towards the object's (it is partly covered: the object's anti-aliased edge)
 EDGE_COVER = 0.3
+#: edge directions the along-edge smoothing tells apart (over π)
+EDGE_ORIENTATIONS = 8
+#: σ (px) along the rest frame's edges over which a pixel's own share of the motion is measured
+SHARE_ALONG = 4.0
+#: the share of its neighbourhood's motion from which a pixel moves fully with it (less: in
+#: proportion): an object's own edges show 0.9-1 of it (a moving edge's change saturates a little,
+#: the demo bar's edges 0.95 on average), the pixels beside a 4 px string that its edge passes over or
+#: the codec's blocks carry along 0.27-0.4 (scene family, seed 202134)
+SHARE_FULL = 0.6
 #: bytes of projections accumulated at once; a larger frame is projected a band of rows per pass
 PROJECTION_BYTES = 256 * 2**20
 
@@ -262,27 +276,53 @@ def _gradients(luma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def _along_edges(img: np.ndarray, luma: np.ndarray, sigma: float, orientations: int = 8) -> np.ndarray:
-    """``img`` smoothed along the rest frame's edges (a line Gaussian of σ ``sigma`` along each pixel's
-    edge direction, 0.7 px across), where the frame has an edge; ``img`` elsewhere."""
+def _edge_directions(luma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each pixel's edge direction, quantised to :data:`EDGE_ORIENTATIONS` steps over π (int (h, w)),
+    and whether the rest frame has an edge there (the structure tensor's coherence over 2 px
+    is over 0.5; bool (h, w))."""
     gx, gy = _gradients(luma)
     jxx = cv2.GaussianBlur(gx * gx, (0, 0), 2.0)
     jxy = cv2.GaussianBlur(gx * gy, (0, 0), 2.0)
     jyy = cv2.GaussianBlur(gy * gy, (0, 0), 2.0)
     edge = 0.5 * np.arctan2(2 * jxy, jxx - jyy) + np.pi / 2  # the edge runs across the dominant gradient
     coherence = np.hypot(jxx - jyy, 2 * jxy) / np.maximum(jxx + jyy, 1e-12)
+    step = np.pi / EDGE_ORIENTATIONS
+    return np.mod(np.rint(edge / step), EDGE_ORIENTATIONS).astype(int), coherence > 0.5
+
+
+def _line_blurs(img: np.ndarray, directions: tuple[np.ndarray, np.ndarray], sigma: float):
+    """(the edge pixels of one direction, ``img`` under a line Gaussian of σ ``sigma`` along it and
+    0.7 px across) for each direction some edge pixel has."""
+    which, edge = directions
     r = int(np.ceil(3 * sigma))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1].astype(np.float32)
-    out = img.copy()
-    step = np.pi / orientations
-    which = np.mod(np.rint(edge / step), orientations).astype(int)
-    for i in range(orientations):
-        a = i * step
+    img = np.ascontiguousarray(img, np.float32)
+    for i in range(EDGE_ORIENTATIONS):
+        sel = (which == i) & edge
+        if not sel.any():
+            continue
+        a = i * np.pi / EDGE_ORIENTATIONS
         along, across = xx * np.cos(a) + yy * np.sin(a), -xx * np.sin(a) + yy * np.cos(a)
         kern = np.exp(-0.5 * (along / sigma) ** 2 - 0.5 * (across / 0.7) ** 2)
-        smooth = cv2.filter2D(img, cv2.CV_32F, kern / kern.sum(), borderType=cv2.BORDER_REFLECT)
-        sel = (which == i) & (coherence > 0.5)
+        yield sel, cv2.filter2D(img, cv2.CV_32F, kern / kern.sum(), borderType=cv2.BORDER_REFLECT)
+
+
+def _along_edges(img: np.ndarray, luma: np.ndarray, sigma: float) -> np.ndarray:
+    """``img`` raised to its smoothing along the rest frame's edges (a line Gaussian of σ ``sigma``
+    along each pixel's edge direction, 0.7 px across) where the frame has an edge; ``img`` elsewhere."""
+    out = img.copy()
+    for sel, smooth in _line_blurs(img, _edge_directions(luma), sigma):
         out[sel] = np.maximum(out[sel], smooth[sel])
+    return out
+
+
+def _smooth_along(img: np.ndarray, directions: tuple[np.ndarray, np.ndarray], sigma: float) -> np.ndarray:
+    """``img`` (h, w) or (h, w, channels) smoothed along the rest frame's edges (as
+    :func:`_along_edges`) where it has one, over 0.7 px isotropically elsewhere: an edge's profile
+    across it is kept."""
+    out = cv2.GaussianBlur(np.ascontiguousarray(img, np.float32), (0, 0), 0.7)
+    for sel, smooth in _line_blurs(img, directions, sigma):
+        out[sel] = smooth[sel]
     return out
 
 
@@ -527,29 +567,103 @@ def aperture_solve(tensor: np.ndarray, rhs: np.ndarray, null_rhs: np.ndarray) ->
     return phi.astype(np.complex64), l1.astype(np.float32), g1.astype(np.float32)
 
 
+def shows_object(matte: np.ndarray, rgb: np.ndarray, sigma: float = 3.0) -> np.ndarray:
+    """Pixels whose colour lies at least :data:`EDGE_COVER` of the way from the still background's
+    local colour to the object's (bool (h, w)): local means over σ ``sigma`` px of the matte's and of
+    the pixels 2 px or more outside it; False where no still background lies within reach or the two
+    colours are alike."""
+    still = ~cv2.dilate(matte.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    g = lambda x: cv2.GaussianBlur(x.astype(np.float32), (0, 0), sigma)  # noqa: E731
+    wf, wb = g(matte), g(still)
+    fg = np.dstack([g(rgb[:, :, i] * matte) / np.maximum(wf, 1e-6) for i in range(3)])
+    bg = np.dstack([g(rgb[:, :, i] * still) / np.maximum(wb, 1e-6) for i in range(3)])
+    d = fg - bg
+    dd = (d * d).sum(axis=2)
+    cover = ((rgb - bg) * d).sum(axis=2) / np.maximum(dd, 1e-6)
+    return (cover >= EDGE_COVER) & (dd > 1e-4) & (wb > 0.01) & (wf > 0.01)
+
+
 def edge_reach(matte: np.ndarray, rgb: np.ndarray, sigma: float = 3.0) -> np.ndarray:
     """The matte and the pixels just outside it that the object partly covers: bool (h, w).
 
     A refinement cuts the object's anti-aliased edge at about half coverage; the pixels of the ring
-    around the matte whose colour lies at least :data:`EDGE_COVER` of the way from the still
-    background's local colour to the object's (local means over σ ``sigma`` px) are its edge, and
-    move with it.
+    around the matte whose colour shows the object (:func:`shows_object`) are its edge, and move
+    with it.
     """
     ring = cv2.dilate(matte.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & ~matte
     if not ring.any():
         return matte
-    still = ~cv2.dilate(matte.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
-    g = lambda x: cv2.GaussianBlur(x.astype(np.float32), (0, 0), sigma)  # noqa: E731
-    wf, wb = np.maximum(g(matte), 1e-6), np.maximum(g(still), 1e-6)
-    fg = np.dstack([g(rgb[:, :, i] * matte) / wf for i in range(3)])
-    bg = np.dstack([g(rgb[:, :, i] * still) / wb for i in range(3)])
-    d = fg - bg
-    cover = ((rgb - bg) * d).sum(axis=2) / np.maximum((d * d).sum(axis=2), 1e-6)
-    return matte | (ring & (cover >= EDGE_COVER) & ((d * d).sum(axis=2) > 1e-4))
+    return matte | (ring & shows_object(matte, rgb, sigma))
+
+
+def centre(luma: np.ndarray, phis, starts) -> np.ndarray:
+    """The rest frame ``luma`` (h, w) moved to the object's mean position: the plate's first frame
+    shows it displaced by u₀ = Σ_k Re(φ_k z_k(0)) (``phis``: (2, h, w) each; ``starts``: each z_k at
+    that frame, :func:`first_coordinates`), so I_mean(p) = I₀(p + u₀(p))."""
+    h, w = luma.shape
+    ux = sum(np.real(phi[0] * z) for phi, z in zip(phis, starts, strict=True))
+    uy = sum(np.real(phi[1] * z) for phi, z in zip(phis, starts, strict=True))
+    xx, yy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    src = np.ascontiguousarray(luma, np.float32)
+    return cv2.remap(src, xx + np.float32(ux), yy + np.float32(uy), cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE)
+
+
+def own_share(
+    phi: np.ndarray,
+    luma: np.ndarray,
+    c: np.ndarray,
+    nulls: np.ndarray,
+    directions: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """How much of its neighbourhood's motion each pixel moves with, in [0, 1] (h, w): its own
+    intensity's share of it over :data:`SHARE_FULL`, at most 1.
+
+    Parameters
+    ----------
+    phi : ndarray of complex, shape (2, h, w)
+        The mode's displacement solved over each pixel's neighbourhood (px per unit of the mode).
+    luma : ndarray of float32, shape (h, w)
+        The rest frame at the object's mean position (:func:`centre`): the coefficients are changes
+        about it.
+    c : ndarray of complex, shape (h, w)
+        Each pixel's intensity change per unit of the mode (:func:`coefficients`).
+    nulls : ndarray of complex, shape (J, h, w)
+        The same projection on the mode's null kernels (its noise).
+    directions
+        The rest frame's edge directions (:func:`_edge_directions`).
+
+    Moving with the neighbourhood, a pixel's intensity changes by ĉ = −∇I·φ (its own texture carried
+    along). The share is the least-squares gain of c on ĉ, Re(c ĉ*)/|ĉ|², with :data:`SIGNIFICANT`
+    times the pixel's noise added to both terms (where ĉ is under the noise, the pixel tells nothing
+    and keeps its neighbourhood's motion: a textureless inside), both terms smoothed along the rest
+    frame's edges over :data:`SHARE_ALONG` px (an edge's profile across it is kept). A pixel beside a
+    thin object whose intensity changes because the object's edge passes over it, or because the
+    codec spreads the edge's change through its block, shows little of its own texture moving, and
+    so takes little of the object's motion; the object's own pixels show most of it (a moving edge's
+    change saturates a little), and from :data:`SHARE_FULL` move fully.
+
+    The share is only as good as the picture it predicts from: read off a rest frame that stands
+    displaced (the real 64 Hz fork's first frame is 1 px off its mean), ĉ lies a pixel beside the
+    measured change and the tines' own edges lose their motion.
+    """
+    gx, gy = _gradients(luma)
+    chat = -(gx * phi[0] + gy * phi[1])
+    noise = SIGNIFICANT * (np.median(np.abs(nulls) ** 2, axis=0) if len(nulls) else np.zeros(c.shape))
+    terms = np.dstack([np.real(c * np.conj(chat)) + noise, np.abs(chat) ** 2 + noise])
+    smooth = _smooth_along(terms, directions, SHARE_ALONG)  # both at once (OpenCV filters channels alike)
+    num, den = smooth[..., 0], smooth[..., 1]
+    return np.clip(num / np.maximum(den, 1e-30) / SHARE_FULL, 0.0, 1.0).astype(np.float32)
 
 
 def aperture_shapes(
-    c: np.ndarray, nulls: list[np.ndarray], luma: np.ndarray, matte: np.ndarray, support: np.ndarray | None = None
+    c: np.ndarray,
+    nulls: list[np.ndarray],
+    luma: np.ndarray,
+    matte: np.ndarray,
+    support: np.ndarray | None = None,
+    *,
+    starts,
+    coloured: np.ndarray,
 ) -> np.ndarray:
     """Displacement shapes (K, h, w, 2) from the intensity coefficients, inside ``matte``.
 
@@ -565,11 +679,20 @@ def aperture_shapes(
     support : ndarray of bool, shape (h, w), optional
         Where the shapes are given (default the matte; :func:`edge_reach` adds the object's partly
         covered edge, which moves with it).
+    starts : ndarray of complex, shape (K,)
+        Each mode's coordinate at the rest frame (:func:`first_coordinates`).
+    coloured : ndarray of bool, shape (h, w)
+        Pixels whose colour shows the object (:func:`shows_object`): they move with it whatever
+        their share.
 
     The optical-flow constraint ∇I·φ = −c is solved over Gaussian neighbourhoods of
     :data:`SHAPE_SCALES` inside the matte, each connected part of it on its own (a normalised
     convolution: only that part's pixels take part): the finer where it has information (a tenth of
-    the object's median or more), the wider elsewhere. Zero outside ``support``.
+    the object's median or more), the wider elsewhere. Each pixel then takes the share of that
+    motion its own intensity shows (:func:`own_share`), or all of it where its colour shows the
+    object (an anti-aliased edge mixes the still background's texture into the object's, so its
+    share understates it; a pixel of background colour beside the object has only the share to tell
+    it). Zero outside ``support``.
     """
     gx, gy = _gradients(luma)
     support = matte if support is None else support
@@ -596,6 +719,13 @@ def aperture_shapes(
         tensor = np.stack([cx * cx, cx * cy, cy * cy]) * weight
         grad = np.stack([cx, cy]) * weight
         tensors = {sigma: _blur(tensor, sigma) for sigma in SHAPE_SCALES}  # the same for every mode
+        # the share is wanted on the part only: its box and the reach of the smoothing around it
+        near = int(np.ceil(3 * SHARE_ALONG)) + 1
+        inner = tuple(
+            slice(max(0, a.start - o.start - near), a.stop - o.start + near) for a, o in zip(sl, (ys, xs), strict=True)
+        )
+        directions = _edge_directions(luma[ys, xs][inner])
+        phis, noises = [], []
         for k in range(len(c)):
             rhs = -grad * c[k][ys, xs][None]
             nk = nulls[k][:, ys, xs] if len(nulls[k]) else np.zeros((0, *part.shape), np.complex64)
@@ -608,7 +738,32 @@ def aperture_shapes(
                     continue
                 trust = np.clip(info / max(0.1 * ref, 1e-30), 0.0, 1.0)
                 phi = trust * finer + (1 - trust) * phi
+            phis.append(phi)
+            noises.append(nk[(slice(None), *inner)])
+        # the rest frame is the plate's first frame, displaced from the object's mean position by the
+        # modes' motion at that frame; the intensity coefficients are changes about the mean position
+        centred = centre(luma[ys, xs][inner], [phi[(slice(None), *inner)] for phi in phis], starts)
+        for k, phi in enumerate(phis):
+            share = own_share(phi[(slice(None), *inner)], centred, c[k][ys, xs][inner], noises[k], directions)
+            phi[(slice(None), *inner)] *= np.maximum(share, coloured[ys, xs][inner])[None]
             out[k, ys, xs][part] = np.moveaxis(phi, 0, -1)[part]
+    return out
+
+
+def first_coordinates(q: np.ndarray, fps: float, frequencies: np.ndarray, resolution: float) -> np.ndarray:
+    """Each mode's coordinate at the plate's first frame about its mean over the clip (K,), in the
+    units of :func:`mode_kernels`' z_k (unit energy).
+
+    The bank measures every frame's motion against the first, so q_k(0) − mean q_k is where the
+    first frame stands along mode k relative to the object's mean position: exact, where reading
+    the band-limited z_k at frame 0 is not (its filter reaches past the clip's start, into zeros,
+    and halves it) and turning a later z_k back at the mode's frequency is wrong wherever the
+    motion was kicked in between."""
+    f = np.asarray(frequencies, float)
+    out = np.zeros(q.shape[1], complex)
+    for k in range(q.shape[1]):
+        z = band_limited(q[:, k], fps, f[k], fit_band(f, k, resolution))
+        out[k] = (q[0, k] - q[:, k].mean()) / max(float(np.linalg.norm(z)), 1e-300)
     return out
 
 
@@ -700,7 +855,15 @@ def object_shapes(
     support = edge_reach(matte, colour) if matte.any() else matte
     if inside is not None:
         support &= inside
-    shapes = aperture_shapes(c, nulls, luma, matte, support)
+    shapes = aperture_shapes(
+        c,
+        nulls,
+        luma,
+        matte,
+        support,
+        coloured=shows_object(matte, colour) if matte.any() else matte,
+        starts=first_coordinates(q, fps, frequencies, resolution),
+    )
     matte = support  # the object with its partly covered edge
     resolved = np.array([bool((g[matte] > 0).sum() >= MIN_REGION) for g in gains])
     full = np.zeros((len(c), h, w, 2), np.complex64)
