@@ -145,3 +145,28 @@ def test_a_lines_harmonic_folded_back_and_its_alternate_frame_beat_are_that_line
     elsewhere[1, 25:] = 1.0
     assert shadow_of(Peak(18.7, 0, 1e-3), test(elsewhere), [line], res, fps=60.0) is None
     assert shadow_of(Peak(14.8, 0, 1e-3), test(other), [line], res) is None  # no frame rate: no folding
+
+
+def test_motion_that_follows_the_encoders_frame_types_is_told_from_a_mode():
+    """cadence_share: an encoder's I BBB P BBB … cadence puts motion at fps/4 that follows each
+    frame's place after the last reference frame; a mode 2.4 % from fps/4 (the 64 Hz fork at
+    250 fps lies 2.4 % over it) does not follow it, nor does anything where no frame is a B frame;
+    the chance level is the places' number over the band's bins."""
+    from vfxmodal.math.peaks import CADENCE_OVER_CHANCE, CADENCE_SHARE, cadence_share
+
+    rng = np.random.default_rng(3)
+    fps, t = 60.0, 480
+    types = np.array([1 if i == 0 else 2 if i % 4 == 0 else 3 for i in range(t)])
+    pos = np.array([i % 4 for i in range(t)])
+    artefact = np.array([0.0, 0.3, -0.1, 0.2])[pos] * (1 + 0.3 * np.sin(np.arange(t) / 50))
+    artefact += 0.05 * rng.standard_normal(t)
+    time = np.arange(t) / fps
+    f = 0.976 * fps / 4
+    mode = np.exp(-0.01 * 2 * np.pi * f * time) * np.sin(2 * np.pi * f * time) + 0.05 * rng.standard_normal(t)
+    half = 0.1 * fps / 4
+    follows, chance = cadence_share(artefact, types, fps, fps / 4, half)
+    resonance, _ = cadence_share(mode, types, fps, f, half)
+    assert follows >= 0.8 and resonance < 0.1, (follows, resonance)  # measured 0.89 and 0.07
+    assert resonance < max(CADENCE_SHARE, CADENCE_OVER_CHANCE * chance) < follows
+    assert abs(chance - 3 / (2.5 * half / (fps / t))) < 1e-9  # 3 places over 30 bins
+    assert cadence_share(artefact, np.full(t, 2), fps, fps / 4, half)[0] == 0.0

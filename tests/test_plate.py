@@ -138,3 +138,15 @@ def test_8bit_plates_decode_from_srgb_through_a_table_to_the_same_values(tmp_pat
             assert linear.dtype == np.float32 and linear.shape == (*plate.read_rgb(1).shape[:2], 3)
             assert np.array_equal(linear, srgb_to_linear(plate.read_rgb(1)))
         assert np.array_equal(plate.read_linear_rgb(1, "linear"), plate.read_rgb(1))
+
+
+def test_a_video_gives_each_frames_picture_type_and_a_sequence_none(small, tmp_path):
+    """frame_types: the decoder's I/P/B for every read frame, aligned with a trimmed range (x264
+    codes a reference frame, then up to three B frames); an image sequence has none."""
+    scene, _, seq = small
+    video = write_video(tmp_path / "h264.mp4", scene, "h264-crf23")
+    every = Plate(video, fps=24).frame_types()
+    assert every is not None and len(every) == scene.frames
+    assert every[0] == 1 and set(every.tolist()) == {1, 2, 3}  # measured: 11 B frames of 24 (adaptive)
+    assert Plate(video, fps=24, frame_range="3-20").frame_types().tolist() == every[2:20].tolist()
+    assert Plate(seq, fps=24).frame_types() is None

@@ -237,7 +237,15 @@ def _peak_amplitude(scene: SyntheticScene, k: int) -> float:
 
 def _rule(why: str) -> str:
     """The picking rule a drop reason names (its words up to the first figure)."""
-    for key in ("not in phase", "below the strongest", "repeats", "harmonic", "alternate frames", "no stable pole"):
+    for key in (
+        "not in phase",
+        "below the strongest",
+        "repeats",
+        "harmonic",
+        "alternate frames",
+        "frame types",
+        "no stable pole",
+    ):
         if key in why:
             return key
     return why.split("(")[0].strip()

@@ -160,6 +160,38 @@ class Plate:
         self.container_fps = fps if np.isfinite(fps) and fps > 0 else None
         self._all_frames = list(range(1, n + 1))
 
+    def frame_types(self) -> np.ndarray | None:
+        """Each read frame's picture type as its decoder gives it (int (T,), aligned with
+        :attr:`frame_numbers`: 1 I, 2 P, 3 B, FFmpeg's ``AVPictureType``), or None where there is
+        none to give: an image sequence, or a stream whose types cannot be read.
+
+        A lossy encoder codes its frames in a cadence (x264: a reference frame, then B frames) and
+        each type keeps the motion differently, which a plate's motion can show at the cadence's
+        rate (:func:`vfxmodal.math.peaks.cadence_share`). One decoding pass over the clip, kept.
+        """
+        if self.kind != "video":
+            return None
+        if getattr(self, "_frame_types", None) is None:
+            import av
+
+            last = self.frame_numbers[-1]
+            types: list[int] = []
+            try:
+                with av.open(self.path) as container:
+                    stream = container.streams.video[0]
+                    stream.thread_type = "AUTO"
+                    for frame in container.decode(stream):
+                        types.append(int(frame.pict_type))
+                        if len(types) >= last:
+                            break
+            except (OSError, av.FFmpegError, ValueError) as exc:
+                log.debug("%s: no picture types (%s)", self.path, exc)
+                types = []
+            self._frame_types = np.array(types, np.int8) if len(types) >= last else np.zeros(0, np.int8)
+        if not len(self._frame_types):
+            return None
+        return self._frame_types[np.asarray(self.frame_numbers) - 1]
+
     def _read_video_frame(self, number: int) -> np.ndarray:
         """Frame ``number`` (1-based) as BGR uint8: a seek to the keyframe before it, then decoding."""
         try:

@@ -23,11 +23,14 @@ from vfxmodal.math.flow import upsample
 from vfxmodal.math.modal_fit import band_limited, fit_mode, modal_coordinates
 from vfxmodal.math.object_shapes import fit_band, object_shapes
 from vfxmodal.math.peaks import (
+    CADENCE_OVER_CHANCE,
+    CADENCE_SHARE,
     MIN_PIXELS,
     MIN_REPEAT_MAC,
     MIN_SNR_DB,
     Peak,
     ShapeTest,
+    cadence_share,
     candidate_peaks,
     is_mode,
     repeat_mac,
@@ -193,7 +196,11 @@ def select_peaks(
             if len(chosen) == count:
                 break
             test = _shape_test(bank, peak)
-            why = _classify(bank, peak, test) or shadow_of(peak, test, chosen, bank.resolution, fps=bank.fps)
+            why = (
+                _classify(bank, peak, test)
+                or shadow_of(peak, test, chosen, bank.resolution, fps=bank.fps)
+                or _cadence(bank, peak, test)
+            )
             if not why:
                 trial = [(p, t) for p, t in chosen] + [(peak, test)]
                 fitted = _fit(bank, [(Peak(p.frequency, p.bin, p.power), t) for p, t in trial])[-1]
@@ -228,6 +235,25 @@ def select_peaks(
         peak.mpc, peak.support = test.mpc, test.support
     _fit(bank, chosen)
     return sorted((p for p, _ in chosen), key=lambda p: p.frequency)
+
+
+def _cadence(bank: ModeBank, peak: Peak, test: ShapeTest) -> str | None:
+    """Why a candidate is the encoder's frame-type cadence (:func:`~vfxmodal.math.peaks.cadence_share`
+    at least :data:`~vfxmodal.math.peaks.CADENCE_SHARE` and :data:`~vfxmodal.math.peaks.CADENCE_OVER_CHANCE`
+    times its chance), or None; None too where the plate has no B frames to tell (an image sequence,
+    an intra-only or P-only stream)."""
+    types = bank.plate.frame_types() if bank.plate is not None else None
+    if types is None or len(types) != bank.frame_count or not (types == 3).any():
+        return None
+    q = _coordinates(bank, [test.weighted])[:, 0]
+    half = fit_band(np.array([peak.frequency]), 0, bank.resolution)
+    share, chance = cadence_share(q, types, bank.fps, peak.frequency, half)
+    if share < max(CADENCE_SHARE, CADENCE_OVER_CHANCE * chance):
+        return None
+    return (
+        f"its motion follows the encoder's frame types (R² {share:.2f} on each frame's place after the "
+        f"last reference frame, {chance:.2f} by chance): the codec's cadence, not the object's"
+    )
 
 
 def _slow_motion(bank: ModeBank, fmin: float | None) -> tuple[float, float, str] | None:

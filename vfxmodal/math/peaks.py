@@ -20,7 +20,13 @@ Automatic picking works on the localised signal-to-noise spectrum of
    it (a lossy encoder codes alternate frames differently, which modulates the motion it keeps at
    fps/2), is that mode seen again
    (a peak split by random excitation, a harmonic of the flow's non-linearity), not a mode of its own.
-4. **Ranking.** Accepted modes are ranked by power (the mean squared amplitude in the mask), so
+4. **The codec's cadence.** A lossy encoder codes its frames in a pattern (x264: a reference frame,
+   then up to three B frames) and keeps the motion differently in each place of it, which puts motion
+   on the pattern's spectral lines (fps/4 and fps/2 when it is regular). A candidate of a video whose
+   motion follows each frame's place after the last reference frame (:func:`cadence_share`:
+   R² ≥ ``CADENCE_SHARE`` and ``CADENCE_OVER_CHANCE`` times what as many regressors explain of an
+   unrelated motion) is that cadence, not a mode.
+5. **Ranking.** Accepted modes are ranked by power (the mean squared amplitude in the mask), so
    ``count=1`` gives the strongest mode.
 
 Explicit frequencies take the strongest bin near each; explicit ranges take the strongest peak
@@ -36,6 +42,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError, SelectionError
 from vfxmodal.math.defaults import DEFAULT_PROMINENCE_DB
+from vfxmodal.math.modal_fit import band_limited
 from vfxmodal.math.shapes import mac, phase_collinearity
 
 #: a candidate must rise this far above the noise floor of the pixels that move most (dB)
@@ -60,9 +67,86 @@ HARMONIC_OVERLAP = 0.5
 #: dB by which a line's copy at fps/2 − f (a lossy encoder's alternate frames beating with it) lies
 #: under the line at least (the 3rd harmonic's margin)
 CADENCE_DB = 10.0
+#: share of a candidate's motion near its frequency that follows the encoder's frame types
+#: (:func:`cadence_share`) from which it is the codec's cadence, not a mode: on the scene family
+#: (seeds 202130..202159 and 756513..756536) the lines at fps/4 of 8 of 10 plates 0.23-0.93, every true
+#: mode 0.002-0.15
+CADENCE_SHARE = 0.2
+#: how many times the share a candidate's motion follows the frame types must be what as many
+#: regressors explain of an unrelated motion (:func:`cadence_share`): an adaptive cadence that never
+#: settles (the real guitar's) is broadband, and on a short clip its indicators explain 0.23 of a
+#: string's 81 Hz mode by chance (0.24 expected)
+CADENCE_OVER_CHANCE = 2.0
+#: dB under the cadence's strongest line within which its other lines count (:func:`cadence_share`
+#: only looks near them): a keyframe every 250 frames of a 4-frame pattern splits the real 64 Hz fork
+#: at 250 fps's fps/4 line into 62.0 and 63.0 Hz and flanks them 10 dB lower at 61.0 and 64.0 Hz
+CADENCE_LINE_DB = 10.0
 #: dB per order by which a harmonic lies under its mode at least (2×: 5 dB, 3×: 10 dB, ... 6×: 25 dB), so
 #: that a real mode near an integer multiple and not much weaker (a bar's 10.8 Hz beside 5 × 2.18) stays
 HARMONIC_DB_PER_ORDER = 5.0
+
+
+def _near_cadence_line(pos: np.ndarray, levels: list[int], fps: float, frequency: float, reach: float) -> bool:
+    """Whether one of the cadence's own lines lies within ``reach`` Hz of ``frequency``: a local
+    maximum of the place indicators' summed periodogram (Hann window, 4× zero padding) within
+    :data:`CADENCE_LINE_DB` of its strongest. Elsewhere the frame types carry only what the encoder
+    decided from the picture (x264 places its frames by the motion: a tap's onset moves them), which
+    follows a mode's own transient and says nothing about the codec."""
+    n = 4 * len(pos)
+    window = np.hanning(len(pos))
+    power = sum(np.abs(np.fft.rfft(((pos == j) - (pos == j).mean()) * window, n)) ** 2 for j in levels)
+    freqs = np.fft.rfftfreq(n, 1.0 / fps)
+    peak = np.zeros(len(power), bool)
+    peak[1:-1] = (power[1:-1] >= power[:-2]) & (power[1:-1] >= power[2:])
+    if len(power) > 1:
+        peak[-1] = power[-1] >= power[-2]  # fps/2 itself
+    strong = peak & (power >= float(power[1:].max()) * 10 ** (-CADENCE_LINE_DB / 10))
+    return bool(np.any(strong & (np.abs(freqs - frequency) <= reach)))
+
+
+def cadence_share(
+    q: np.ndarray, types: np.ndarray, fps: float, frequency: float, half_band: float
+) -> tuple[float, float]:
+    """How much of a motion near ``frequency`` follows the encoder's frame types, and how much would
+    by chance.
+
+    Parameters
+    ----------
+    q : ndarray, shape (T,)
+        The candidate's modal coordinate over the clip.
+    types : ndarray of int, shape (T,)
+        Each frame's picture type (:meth:`vfxmodal.io.plate.Plate.frame_types`; 3 is a B frame).
+    fps, frequency, half_band : float
+        Capture rate, the candidate's frequency and the half-width of the band it is read in (Hz).
+
+    Returns
+    -------
+    (float, float)
+        R² in [0, 1] of the band-limited coordinate regressed on each frame's place after the last
+        reference (I or P) frame (one indicator per place, band-limited alike; 0 unless one of the
+        cadence's lines lies within the band's reach, see :func:`_near_cadence_line`), and the R² that
+        many regressors reach on a motion they have nothing to do with: their number over the bins
+        in the band (half the raised-cosine edges counted). An encoder codes ``I B B B P B B B P …``
+        and keeps the motion differently in each place, which puts motion on the cadence's lines
+        (fps/4 and fps/2 with x264's defaults, split and flanked where a keyframe breaks the
+        pattern); a mode's motion has nothing to do with which frame is which.
+    """
+    pos = np.zeros(len(types), int)
+    for i in range(1, len(types)):
+        pos[i] = pos[i - 1] + 1 if types[i] == 3 else 0
+    levels = [j for j in range(1, int(pos.max()) + 1) if (pos == j).sum() >= 2] if len(pos) else []
+    bins = max(2.5 * half_band / (fps / max(len(q), 1)), 1.0)
+    chance = min(1.0, len(levels) / bins)
+    if not levels or not _near_cadence_line(pos, levels, fps, frequency, 1.5 * half_band):
+        return 0.0, chance
+    qb = band_limited(np.asarray(q, float), fps, frequency, half_band).real
+    total = float(qb @ qb)
+    if total <= 0:
+        return 0.0, chance
+    x = np.stack([band_limited((pos == j).astype(float), fps, frequency, half_band).real for j in levels], axis=1)
+    beta = np.linalg.lstsq(x, qb, rcond=None)[0]
+    resid = qb - x @ beta
+    return float(np.clip(1.0 - (resid @ resid) / total, 0.0, 1.0)), chance
 
 
 @dataclass
