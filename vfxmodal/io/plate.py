@@ -100,6 +100,7 @@ class Plate:
         ext = os.path.splitext(self.path)[1].lower()
         #: what an HDR or wide-gamut video's stream says it is (None: SDR Rec.709, or a sequence)
         self.video_colour: str | None = None
+        self._frame_types: np.ndarray | None = None  # read on first use (frame_types)
         if is_pattern(self.path) or ext in IMAGE_EXTENSIONS:
             self.kind = "sequence"
             self._open_sequence(ext)
@@ -171,7 +172,7 @@ class Plate:
         """
         if self.kind != "video":
             return None
-        if getattr(self, "_frame_types", None) is None:
+        if self._frame_types is None:
             import av
 
             last = self.frame_numbers[-1]

@@ -583,17 +583,15 @@ def shows_object(matte: np.ndarray, rgb: np.ndarray, sigma: float = 3.0) -> np.n
     return (cover >= EDGE_COVER) & (dd > 1e-4) & (wb > 0.01) & (wf > 0.01)
 
 
-def edge_reach(matte: np.ndarray, rgb: np.ndarray, sigma: float = 3.0) -> np.ndarray:
+def edge_reach(matte: np.ndarray, coloured: np.ndarray) -> np.ndarray:
     """The matte and the pixels just outside it that the object partly covers: bool (h, w).
 
     A refinement cuts the object's anti-aliased edge at about half coverage; the pixels of the ring
-    around the matte whose colour shows the object (:func:`shows_object`) are its edge, and move
-    with it.
+    around the matte whose colour shows the object (``coloured``: :func:`shows_object` of the
+    matte) are its edge, and move with it.
     """
     ring = cv2.dilate(matte.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & ~matte
-    if not ring.any():
-        return matte
-    return matte | (ring & shows_object(matte, rgb, sigma))
+    return matte | (ring & coloured)
 
 
 def centre(luma: np.ndarray, phis, starts) -> np.ndarray:
@@ -852,7 +850,8 @@ def object_shapes(
     matte = object_matte(moving, colour)
     if inside is not None:
         matte &= inside
-    support = edge_reach(matte, colour) if matte.any() else matte
+    coloured = shows_object(matte, colour) if matte.any() else matte
+    support = edge_reach(matte, coloured)
     if inside is not None:
         support &= inside
     shapes = aperture_shapes(
@@ -861,7 +860,7 @@ def object_shapes(
         luma,
         matte,
         support,
-        coloured=shows_object(matte, colour) if matte.any() else matte,
+        coloured=coloured,
         starts=first_coordinates(q, fps, frequencies, resolution),
     )
     matte = support  # the object with its partly covered edge
