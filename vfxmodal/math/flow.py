@@ -177,11 +177,11 @@ class PhaseFlow:
                 first = acc is None
                 if first:
                     acc, u = np.zeros((2, *shape), np.float32), np.zeros((2, *shape), np.float32)
-                dphi = np.angle(self.pyramid.band(spec, s) * self._ref_conj[s])
                 # the phase change of every orientation, unwrapped around the change the coarser
                 # estimate predicts, into the normal equations' right-hand side; then the solve
                 u = _phase_level(
-                    dphi,
+                    self.pyramid.band(spec, s),
+                    self._ref_conj[s],
                     self._wx[s],
                     self._wy[s],
                     self._cx[s],
@@ -208,21 +208,23 @@ def _upsample2_pair(pair: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 
 @numba.njit(nogil=True, cache=True)
-def _phase_level(dphi, wx, wy, cx, cy, u, acc, inv, unwrap):  # pragma: no cover - compiled
+def _phase_level(band, ref_conj, wx, wy, cx, cy, u, acc, inv, unwrap):  # pragma: no cover - compiled
     """One level of :meth:`PhaseFlow.displacement`, fused pixel by pixel (no temporaries).
 
-    ``dphi`` (O, h, w) is each orientation's phase change arg(b·b̄_ref); with ``unwrap`` it is taken
+    ``band`` (O, h, w) is the frame's level and ``ref_conj`` the reference's conjugate; each
+    orientation's phase change is Δφ = arg(b·b̄_ref) (:func:`_atan2`); with ``unwrap`` it is taken
     as Δφ − 2π·rint((Δφ + ω·u)/2π), the residual around the coarser estimate u's prediction −ω·u.
     The right-hand side ``acc`` (2, h, w) gains (Σ_o c_x Δφ, Σ_o c_y Δφ) in place, and the new
     estimate −M⁻¹·acc is returned (M⁻¹'s three entries in ``inv``).
     """
-    n_o, h, w = dphi.shape
+    n_o, h, w = band.shape
     out = np.empty((2, h, w), np.float32)
     two_pi = np.float32(2 * np.pi)
     for o in range(n_o):
         for i in range(h):
             for j in range(w):
-                d = dphi[o, i, j]
+                b, r = band[o, i, j], ref_conj[o, i, j]
+                d = _atan2(b.real * r.imag + b.imag * r.real, b.real * r.real - b.imag * r.imag)
                 if unwrap:
                     pred = wx[o, i, j] * u[0, i, j] + wy[o, i, j] * u[1, i, j] + d
                     d -= two_pi * np.float32(np.rint(pred / two_pi))
@@ -234,6 +236,31 @@ def _phase_level(dphi, wx, wy, cx, cy, u, acc, inv, unwrap):  # pragma: no cover
             out[0, i, j] = -(inv[0, i, j] * ax + inv[1, i, j] * ay)
             out[1, i, j] = -(inv[1, i, j] * ax + inv[2, i, j] * ay)
     return out
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def _atan2(y, x):  # pragma: no cover - compiled
+    """arctan2 of float32 values, within 2.7e-7 rad of the exact angle (numpy's float32 arctan2:
+    2.5e-7), written without branches so that the loops around it vectorise: numpy's own is
+    scalar on CPUs without AVX-512 (62 ms for 2 M values on the 2-core AVX2 machine, this 1.6 ms).
+
+    The angle of the octant's ratio t = min/max in [0, 1] is Cephes' atanf: above tan(π/8) it is
+    π/4 + atan((t − 1)/(t + 1)), and a degree-9 odd polynomial on |t| ≤ tan(π/8); the octant and
+    the quadrant then place it.
+    """
+    ax, ay = abs(x), abs(y)
+    hi, lo = max(ax, ay), min(ax, ay)
+    big = lo > np.float32(0.41421356) * hi
+    num = lo - hi if big else lo
+    den = lo + hi if big else hi
+    t = num / max(den, np.float32(1e-37))  # 0/0 (a zero band) reads as angle 0
+    z = t * t
+    p = ((np.float32(8.05374449538e-2) * z - np.float32(1.38776856032e-1)) * z + np.float32(1.99777106478e-1)) * z
+    r = (p - np.float32(3.33329491539e-1)) * z * t + t
+    r = r + (np.float32(np.pi / 4) if big else np.float32(0))
+    r = np.float32(np.pi / 2) - r if ay > ax else r
+    r = np.float32(np.pi) - r if x < np.float32(0) else r
+    return -r if y < np.float32(0) else r
 
 
 def _inverse_2x2(m: np.ndarray, regularization: float) -> np.ndarray:
