@@ -48,6 +48,21 @@ def block_pixels(frames: int, most: int) -> int:
     return max(16, min(most, BLOCK_BYTES // (frames * 2 * 4)))
 
 
+def columns(volume, sel: np.ndarray) -> np.ndarray:
+    """Pixels ``sel`` (increasing indices) of a (T, C, N) volume, an array or a
+    :class:`~vfxmodal.io.volume.DiskVolume`, as a new C-ordered float32 array (T, C, len(sel)).
+
+    Consecutive pixels are read as a slice: numpy's index array on the last axis lays the pixel
+    axis outermost in memory, and the sums over time that follow ran 30x slower on it (the full
+    64 Hz fork's spectra: 3.4 s of their 9 s).
+    """
+    if len(sel) and int(sel[-1]) - int(sel[0]) + 1 == len(sel):
+        block = volume[:, :, int(sel[0]) : int(sel[-1]) + 1]
+    else:
+        block = volume[:, :, sel]
+    return np.array(block, np.float32, order="C")
+
+
 def power_spectrum(volume: np.ndarray, weights: np.ndarray, *, pixel_block: int = 8192) -> np.ndarray:
     """Mask-weighted mean power spectrum of a displacement volume.
 
@@ -73,7 +88,7 @@ def power_spectrum(volume: np.ndarray, weights: np.ndarray, *, pixel_block: int 
     out = np.zeros(t // 2 + 1)
     for start in range(0, len(idx), step):
         sel = idx[start : start + step]
-        block = volume[:, :, sel].astype(np.float32)
+        block = columns(volume, sel)
         block -= block.mean(axis=0, keepdims=True)
         block *= win
         spec = scipy.fft.rfft(block, axis=0, workers=CORES)
@@ -295,7 +310,7 @@ def detection_spectrum(volume, weights: np.ndarray, *, pixel_block: int = 4096) 
     medians = np.zeros((len(edges) - 1, n), np.float32)
     for start in range(0, len(idx), step):
         sel = idx[start : start + step]
-        block = volume[:, :, sel].astype(np.float32)
+        block = columns(volume, sel)
         power = np.zeros((f, len(sel)), np.float32)
         for s in starts:
             part = block[s : s + seg]  # a view: its mean is removed in place
