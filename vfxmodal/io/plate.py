@@ -23,7 +23,7 @@ import numpy as np
 
 from vfxmodal.errors import ParameterError, PlateError, renamed
 from vfxmodal.io.sequence import as_pattern, files_on_disk, is_pattern
-from vfxmodal.math.colour import linear_to_srgb, srgb8_to_linear
+from vfxmodal.math.colour import linear_to_srgb, srgb8_to_linear_rgb
 from vfxmodal.values import Facts, Roi
 
 log = logging.getLogger("vfxmodal")
@@ -296,23 +296,28 @@ class Plate:
             raise PlateError(f"{fname}: frame {number}: cannot read this image")
         return img
 
-    def _prepare(
-        self, img: np.ndarray, number: int, where: str, luma: bool = True, region: tuple[slice, slice] | None = None
-    ) -> np.ndarray:
+    def _crop(self, img: np.ndarray, number: int, where: str, region: tuple[slice, slice] | None = None) -> np.ndarray:
+        """A decoded frame checked for the plate's size and cut to its ROI (and to ``region`` of that,
+        rows and columns of the ROI at full resolution), a view."""
         if img.shape[0] != self.source_height or img.shape[1] != self.source_width:
             raise PlateError(
                 f"{where}: frame {number} is {img.shape[1]}x{img.shape[0]}, but the plate is "
                 f"{self.source_width}x{self.source_height}"
             )
-        if region is not None and self.downscale != 1:
-            return np.ascontiguousarray(self._prepare(img, number, where, luma)[region])
-        # crop before converting: the same values, for the pixels kept only
         x0, y0 = (self.roi.x, self.roi.y) if self.roi is not None else (0, 0)
         if region is not None:
             rows, cols = region
-            img = img[y0 + rows.start : y0 + rows.stop, x0 + cols.start : x0 + cols.stop]
-        elif self.roi is not None:
-            img = img[y0 : y0 + self.roi.h, x0 : x0 + self.roi.w]
+            return img[y0 + rows.start : y0 + rows.stop, x0 + cols.start : x0 + cols.stop]
+        if self.roi is not None:
+            return img[y0 : y0 + self.roi.h, x0 : x0 + self.roi.w]
+        return img
+
+    def _prepare(
+        self, img: np.ndarray, number: int, where: str, luma: bool = True, region: tuple[slice, slice] | None = None
+    ) -> np.ndarray:
+        if region is not None and self.downscale != 1:
+            return np.ascontiguousarray(self._prepare(img, number, where, luma)[region])
+        img = self._crop(img, number, where, region)  # before converting: the same values, for the pixels kept only
         if img.dtype == np.uint8:
             img = img.astype(np.float32) * np.float32(1 / 255)
         elif img.dtype == np.uint16:
@@ -378,8 +383,7 @@ class Plate:
         self, number: int | None, linear: bool, srgb8: bool = False, alpha: bool = False
     ) -> tuple[np.ndarray, bool]:
         """A frame as RGB float32 (RGBA with ``alpha``, alpha 1), and whether it was decoded from 8-bit
-        sRGB already (``srgb8``: 8-bit frames go through :func:`srgb8_to_linear`, one channel of grey
-        before it is repeated)."""
+        sRGB already (``srgb8``: 8-bit frames go through :func:`srgb8_to_linear_rgb`, in one pass)."""
         number = self.first_frame if number is None else number
         if self.kind == "video":
             if not 1 <= number <= self._all_frames[-1]:
@@ -387,15 +391,14 @@ class Plate:
             img, where = self._read_video_frame(number), self.path
         else:
             img, where = self._read_sequence_frame(number, linear), self._seq.frame(number)
-        decoded = srgb8 and img.dtype == np.uint8
-        if decoded:
-            img = srgb8_to_linear(img)
+        if srgb8 and img.dtype == np.uint8:
+            return srgb8_to_linear_rgb(self._crop(img, number, where), alpha=alpha), True
         out = self._prepare(img, number, where, luma=False)
         rgb = np.empty((*out.shape[:2], 4 if alpha else 3), np.float32)
         rgb[:, :, :3] = out[:, :, None] if out.ndim == 2 else out[:, :, 2::-1]  # grey to all three; BGR to RGB
         if alpha:
             rgb[:, :, 3] = 1
-        return rgb, decoded
+        return rgb, False
 
     def describe(self) -> str:
         extra = f", roi {self.roi}" if self.roi else ""
