@@ -118,3 +118,22 @@ def test_an_hlg_video_read_as_auto_is_warned_about(tmp_path, caplog):
     caplog.set_level(logging.WARNING, "vfxmodal")
     load_shot(shot)
     assert "HLG (ARIB STD-B67), Rec.2020" in caplog.text and "plate.colorspace" in caplog.text
+
+
+@pytest.mark.parametrize("channels", [None, 1, 3, 4])
+@pytest.mark.parametrize("alpha", [False, True])
+def test_8bit_srgb_frames_decode_in_one_pass_to_the_transfer_functions_values(channels, alpha):
+    """Grey, BGR and BGRA 8-bit frames (as OpenCV reads them) to linear RGB(A): srgb_to_linear of
+    code / 255 per channel, reordered to RGB, alpha 1 whatever the file's own."""
+    from vfxmodal.math.colour import srgb8_to_linear_rgb
+
+    rng = np.random.default_rng(channels or 0)
+    shape = (7, 9) if channels is None else (7, 9, channels)
+    img = rng.integers(0, 256, shape, dtype=np.uint8)
+    got = srgb8_to_linear_rgb(img, alpha=alpha)
+    lin = srgb_to_linear(img.astype(np.float32) * np.float32(1 / 255))
+    rgb = np.repeat(lin.reshape(7, 9, 1), 3, axis=2) if lin.ndim == 2 or lin.shape[2] == 1 else lin[:, :, 2::-1]
+    assert got.dtype == np.float32 and got.shape == (7, 9, 4 if alpha else 3)
+    assert np.array_equal(got[:, :, :3], rgb)
+    if alpha:
+        assert (got[:, :, 3] == 1).all()

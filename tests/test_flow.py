@@ -100,3 +100,45 @@ def test_a_masked_flow_measured_on_the_object_region_equals_the_whole_frame_on_t
         assert rms(a - b) < close
         truth = scene.displacement(t)
         assert rms(b - truth) < rms(a - truth) + close / 2
+
+
+def test_the_level_kernels_arctan2_is_within_float32_rounding_of_the_angle():
+    """The flow's own arctan2 (vectorised where numpy's is scalar) against the exact angle, over every
+    octant, the axes and zero: within 2.7e-7 rad measured (numpy's float32 arctan2: 2.5e-7)."""
+    from vfxmodal.math.flow import _atan2
+
+    rng = np.random.default_rng(11)
+    y = rng.standard_normal(200_000).astype(np.float32) * np.float32(10) ** rng.integers(-6, 6, 200_000)
+    x = rng.standard_normal(200_000).astype(np.float32) * np.float32(10) ** rng.integers(-6, 6, 200_000)
+    y[:8], x[:8] = [0, 0, 1, -1, 0, 0, 1, -1], [1, -1, 0, 0, 0, 1e-30, 1, -1]
+    got = np.array([_atan2(a, b) for a, b in zip(y[:64], x[:64], strict=True)], np.float32)
+    exact = np.arctan2(y.astype(np.float64), x.astype(np.float64))
+    err = np.abs(got - exact[:64])
+    assert np.minimum(err, 2 * np.pi - err).max() < 3e-7
+    # the compiled loop the kernel runs (the vectorised form) gives the same bound over all values
+    import numba
+
+    @numba.njit
+    def many(y, x, out):
+        for i in range(y.size):
+            out[i] = _atan2(y[i], x[i])
+
+    out = np.empty_like(y)
+    many(y, x, out)
+    err = np.abs(out - exact)
+    assert np.minimum(err, 2 * np.pi - err).max() < 3e-7
+    assert out[4] == 0  # a zero band reads as no phase change
+
+
+def test_the_levels_upsampling_is_opencvs_warp_bit_for_bit():
+    """flow._upsample2 gives what cv2.warpAffine (scale 1/2, linear, reflected border) gave, exactly."""
+    import cv2
+
+    from vfxmodal.math.flow import _upsample2
+
+    rng = np.random.default_rng(5)
+    planes = rng.standard_normal((3, 37, 52)).astype(np.float32)
+    m = np.array([[0.5, 0, 0], [0, 0.5, 0]], np.float64)
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    want = np.stack([cv2.warpAffine(p, m, (104, 74), flags=flags, borderMode=cv2.BORDER_REFLECT) for p in planes])
+    assert np.array_equal(_upsample2(planes), want)

@@ -171,3 +171,21 @@ def test_a_peak_beside_the_bins_kept_from_dc_is_a_candidate():
     assert peaks[0].prominence_db > 10
     # a band that starts above it still does not report it
     assert candidate_peaks(freqs, snr, power, fmin=0.8) == []
+
+
+def test_pixel_blocks_are_new_c_ordered_copies_of_the_volumes_columns():
+    """spectra.columns reads consecutive pixels as a slice and any others by index, from an array or a
+    DiskVolume: the same values, C-ordered (the sums over time ran 30x slower on numpy's own layout),
+    and a copy (the spectra subtract the mean in place)."""
+    rng = np.random.default_rng(2)
+    vol = rng.standard_normal((40, 2, 30)).astype(np.float32)
+    orig = vol.copy()
+    disk = DiskVolume.create(vol.shape)
+    disk[0:40] = vol
+    for sel in (np.arange(30), np.arange(5, 17), np.array([1, 2, 7, 29])):
+        for source in (vol, disk):
+            block = spectra.columns(source, sel)
+            assert block.flags["C_CONTIGUOUS"] and block.dtype == np.float32
+            assert np.array_equal(block, orig[:, :, sel])
+            block += 1
+    assert np.array_equal(vol, orig) and np.array_equal(np.asarray(disk[0:40]), orig)  # neither source changed
