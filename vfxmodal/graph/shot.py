@@ -57,10 +57,27 @@ class ShotError(VfxmodalError):
         super().__init__("\n".join(problems) if problems else f"{path}: invalid shot file")
 
 
+#: a staggered range of fileseq's syntax, ``a-b:n`` (every frame of a..b, in n passes)
+_STAGGERED = re.compile(r"(-?\d+)-(-?\d+):-?\d+")
+
+
 def parse_frames(text: Any) -> list[int]:
     """Frames from ``1001-1100``, ``1001-1100x2`` or ``1001,1005,1010-1020`` (fileseq syntax)."""
+    spec = str(text).replace(" ", "")
+    # fileseq keeps plain and stepped ranges as ranges, but lists every frame of a staggered one as
+    # it parses it (0.7 s and 74 MB for "329000-0:5000", only to be refused below): count those first
+    staggered = sum(
+        abs(int(m.group(2)) - int(m.group(1))) + 1
+        for m in (_STAGGERED.fullmatch(part) for part in spec.split(","))
+        if m
+    )
+    if staggered > MAX_FRAMES:
+        raise ParameterError(
+            f"the staggered ranges (a-b:n) of {text!r} hold {staggered} frames; a shot has at most {MAX_FRAMES} "
+            "(split it into shots)"
+        )
     try:
-        fs = fileseq.FrameSet(str(text).replace(" ", ""))
+        fs = fileseq.FrameSet(spec)
         count = len(fs)
     except Exception:  # fileseq's parse and size errors
         fs, count = None, 0
