@@ -171,9 +171,8 @@ def test_any_shot_file_gives_a_graph_or_one_clear_error(folder, text):
     text=st.text(alphabet="0123456789-x:,#@ ", max_size=24)
     | st.builds(lambda a, b: f"{a}-{b}", st.integers(-(10**9), 10**9), st.integers(-(10**9), 10**9))
 )
-@example(
-    text="7,329000-0:5000"
-)  # found 2026-12-22: fileseq listed the staggered range's 329001 frames first (34 s, 74 MB)
+# found 2026-12-22: fileseq listed the staggered range's 329001 frames before it was refused (34 s, 74 MB)
+@example(text="7,329000-0:5000")
 def test_any_frame_range_gives_frames_or_one_clear_error(text):
     def parse():
         frames = parse_frames(text)
