@@ -252,6 +252,33 @@ def test_a_pixel_whose_colour_shows_the_object_is_the_objects():
     assert not shown[5:-5, 44:].any()  # 8 px and more from the still background: not told
 
 
+def test_a_colour_like_the_textured_backgrounds_shows_nothing():
+    """shows_object: where the object's local colour differs from the background's by less than the
+    background's own spread, a pixel's colour does not tell which it shows. A 4 px string of the
+    background's mean colour over its texture (σ 0.09, the scene family's), in a matte 3 px wider on
+    each side (a codec's drag): before, 56-59 % of the ring of background around it passed as the
+    string's edge (seed 202147: two pixels in three); a string of a colour of its own still shows."""
+    rng = np.random.default_rng(4)
+    h, w = 60, 80
+    tex = cv2.GaussianBlur(rng.standard_normal((h, w)).astype(np.float32), (0, 0), 1.0)
+    bg = (0.5 + 0.09 * tex / tex.std())[:, :, None] * np.array([0.55, 0.7, 0.95], np.float32)
+    string = np.zeros((h, w, 1), np.float32)
+    string[:, 38:42] = 1.0
+    matte = np.zeros((h, w), bool)
+    matte[:, 35:45] = True
+    ring = np.zeros((h, w), bool)
+    ring[5:-5, 33:38] = ring[5:-5, 42:47] = True
+    for level in (0.5, 0.55):  # the background's mean colour, and a little above it
+        rgb = (string * level * np.array([0.5, 0.68, 0.9], np.float32) + (1 - string) * bg).astype(np.float32)
+        shown = osh.shows_object(matte, rgb)
+        assert shown[ring].mean() < 0.12, (level, shown[ring].mean())  # measured 0.070, 0.094 (0.56, 0.59 before)
+    rgb = (string * np.array([0.9, 0.3, 0.1], np.float32) + (1 - string) * bg).astype(np.float32)
+    shown = osh.shows_object(matte, rgb)
+    # measured 1.0 of the string, 0.04 of the ring (the same before)
+    on, off = shown[5:-5, 38:42].mean(), shown[ring].mean()
+    assert on > 0.95 and off < 0.06, (on, off)
+
+
 def test_still_pixels_beside_a_moving_one_are_not_significant():
     """Kernels: a pixel that follows mode 0 is significant for it and not for mode 1; a still pixel
     with sensor noise is significant for neither; a null landing on another mode does not see it."""

@@ -571,16 +571,20 @@ def shows_object(matte: np.ndarray, rgb: np.ndarray, sigma: float = 3.0) -> np.n
     """Pixels whose colour lies at least :data:`EDGE_COVER` of the way from the still background's
     local colour to the object's (bool (h, w)): local means over σ ``sigma`` px of the matte's and of
     the pixels 2 px or more outside it; False where no still background lies within reach or the two
-    colours are alike."""
+    colours are alike, that is where the local means differ by less than the background's own
+    spread of colour (its standard deviation over the same reach): there any pixel of the texture
+    lies "a third of the way" towards the object by chance (seed 202147: two pixels in three of the
+    textured background within 3 px of a 4 px string, in a mask 3 px wider, passed as its edge)."""
     still = ~cv2.dilate(matte.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
     g = lambda x: cv2.GaussianBlur(x.astype(np.float32), (0, 0), sigma)  # noqa: E731
-    wf, wb = g(matte), g(still)
+    wf, wb = g(matte), np.maximum(g(still), 1e-6)
     fg = np.dstack([g(rgb[:, :, i] * matte) / np.maximum(wf, 1e-6) for i in range(3)])
-    bg = np.dstack([g(rgb[:, :, i] * still) / np.maximum(wb, 1e-6) for i in range(3)])
+    bg = np.dstack([g(rgb[:, :, i] * still) for i in range(3)]) / wb[:, :, None]
+    spread = sum(g(rgb[:, :, i] ** 2 * still) / wb - bg[:, :, i] ** 2 for i in range(3))
     d = fg - bg
     dd = (d * d).sum(axis=2)
     cover = ((rgb - bg) * d).sum(axis=2) / np.maximum(dd, 1e-6)
-    return (cover >= EDGE_COVER) & (dd > 1e-4) & (wb > 0.01) & (wf > 0.01)
+    return (cover >= EDGE_COVER) & (dd > np.maximum(spread, 1e-4)) & (wb > 0.01) & (wf > 0.01)
 
 
 def edge_reach(matte: np.ndarray, coloured: np.ndarray) -> np.ndarray:
