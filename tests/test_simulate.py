@@ -24,6 +24,36 @@ def test_exact_step_is_stable_and_decays_as_theory_where_euler_diverges():
     assert np.max(np.abs(np.linalg.eigvals(euler))) > 1.0
 
 
+def test_step_is_the_augmented_matrix_exponential():
+    """The closed form equals scipy.linalg.expm of [[A, B], [0, 0]]·h from nearly still to near Nyquist,
+    under-, critically and overdamped (measured: 5e-15 of the transition, 1.6e-13 of the force response)."""
+    import itertools
+
+    import scipy.linalg
+
+    worst = 0.0
+    for f, xi, h, m in itertools.product(
+        [1e-4, 0.003, 0.2, 2.5, 64.0, 410.0, 2000.0],
+        [0.0, 1e-4, 0.02, 0.5, 0.999999, 1.0, 1.000001, 1.01, 3.0, 10.0],
+        [1 / 24, 1 / 1000, 1 / 20000],
+        [1.0, 2.0],
+    ):
+        if f >= 0.5 / h:
+            continue
+        w = 2 * np.pi * f
+        aug = np.zeros((3, 3))
+        aug[:2, :2] = [[0.0, 1.0], [-(w**2), -2 * xi * w]]
+        aug[1, 2] = 1 / m
+        e = scipy.linalg.expm(aug * h)
+        a, b = step_matrices(f, xi, h, mass=m)
+        worst = max(
+            worst,
+            float(np.abs(a - e[:2, :2]).max() / np.abs(e[:2, :2]).max()),
+            float(np.abs(b - e[:2, 2]).max() / np.abs(e[:2, 2]).max()),
+        )
+    assert worst < 1e-12
+
+
 def test_step_matches_the_analytic_impulse_response():
     """A unit impulse (force 1/h over one step) gives h(t) = e^(−ξωt) sin(ω_d t) / (m ω_d), Eq. 7."""
     f, xi, m, h = 3.0, 0.05, 2.0, 1e-4

@@ -34,17 +34,38 @@ def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0)
         State transition: y[n+1] = a @ y[n] + b * f[n], with y = [q, q̇].
     b : ndarray, shape (2,)
         Response to a unit force held over the step.
-    """
-    import scipy.linalg  # on use: a render whose simulation is cached never needs it (0.1 s)
 
+    Notes
+    -----
+    The closed form of the augmented matrix exponential exp([[A, B], [0, 0]]·h) (what
+    ``scipy.linalg.expm`` gives to 1e-15, tests/test_simulate.py; importing scipy.linalg was 0.16 s of
+    a render's start-up): with σ = ξω and β² = ω²(1 − ξ²), e^{Ah} = e^{−σh}[[C + σS, S],
+    [−ω²S, C − σS]], C = cos βh and S = sin(βh)/β (cosh and sinh when overdamped, 1 and h when
+    critically damped), and the zero-order hold's response is b = [(1 − a₀₀)/ω², a₀₁]/m (its
+    series where ωh < 10⁻³).
+    """
     w = 2 * np.pi * frequency
-    ac = np.array([[0.0, 1.0], [-(w**2), -2.0 * damping * w]])
-    # augmented exponential gives both the transition and the zero-order-hold input matrix
-    aug = np.zeros((3, 3))
-    aug[:2, :2] = ac
-    aug[1, 2] = 1.0 / mass
-    e = scipy.linalg.expm(aug * h)
-    return e[:2, :2], e[:2, 2]
+    sigma = damping * w
+    beta2 = w * w * (1.0 - damping * damping)
+    decay = np.exp(-sigma * h)
+    x = np.sqrt(abs(beta2)) * h
+    if beta2 >= 0:  # under- or critically damped
+        ec, es = decay * np.cos(x), decay * h * (np.sin(x) / x if x else 1.0)  # e^{-σh}·C, e^{-σh}·S
+        one_minus_ec = -np.expm1(-sigma * h) + decay * 2 * np.sin(x / 2) ** 2  # 1 − e^{-σh}C, no cancellation
+    elif x < 1:  # overdamped, near critical
+        ec, es = decay * np.cosh(x), decay * h * np.sinh(x) / x
+        one_minus_ec = -np.expm1(-sigma * h) - decay * 2 * np.sinh(x / 2) ** 2
+    else:  # overdamped: the real roots −σ ± β as exponentials (no cosh overflow); e^{-σh}C <= 1/2 + tiny
+        beta = x / h
+        e1, e2 = np.exp((beta - sigma) * h), np.exp(-(beta + sigma) * h)
+        ec, es = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / beta
+        one_minus_ec = 1.0 - ec
+    a = np.array([[ec + sigma * es, es], [-w * w * es, ec - sigma * es]])
+    if (sigma + w) * h > 1e-3:
+        b0 = (one_minus_ec - sigma * es) / (w * w)  # (1 − a₀₀)/ω²
+    else:  # 1 − a₀₀ cancels: the response's series, h²/2 − σh³/3 + (4σ² − ω²)h⁴/24 (next term ~1e-10)
+        b0 = h * h / 2 - sigma * h**3 / 3 + (4 * sigma * sigma - w * w) * h**4 / 24
+    return a, np.array([b0, es]) / mass
 
 
 def simulate(
