@@ -37,12 +37,12 @@ def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0)
 
     Notes
     -----
-    The closed form of the augmented matrix exponential exp([[A, B], [0, 0]]·h) (what
-    ``scipy.linalg.expm`` gives to 1e-15, tests/test_simulate.py; importing scipy.linalg was 0.16 s of
-    a render's start-up): with σ = ξω and β² = ω²(1 − ξ²), e^{Ah} = e^{−σh}[[C + σS, S],
-    [−ω²S, C − σS]], C = cos βh and S = sin(βh)/β (cosh and sinh when overdamped, 1 and h when
-    critically damped), and the zero-order hold's response is b = [(1 − a₀₀)/ω², a₀₁]/m (its
-    series where ωh < 10⁻³).
+    The closed form of the augmented matrix exponential exp([[A, B], [0, 0]]·h), equal to
+    ``scipy.linalg.expm``'s to 5e-15 of the transition and 1.6e-13 of the force response
+    (tests/test_simulate.py), without importing scipy.linalg for it: with σ = ξω and
+    β² = ω²(1 − ξ²), e^{Ah} = e^{−σh}[[C + σS, S], [−ω²S, C − σS]], C = cos βh and
+    S = sin(βh)/β (cosh and sinh when overdamped, 1 and h when critically damped), and the
+    zero-order hold's response is b = [(1 − a₀₀)/ω², a₀₁]/m (its series where ωh < 10⁻³).
     """
     w = 2 * np.pi * frequency
     sigma = damping * w
@@ -55,7 +55,7 @@ def step_matrices(frequency: float, damping: float, h: float, mass: float = 1.0)
     elif x < 1:  # overdamped, near critical
         ec, es = decay * np.cosh(x), decay * h * np.sinh(x) / x
         one_minus_ec = -np.expm1(-sigma * h) - decay * 2 * np.sinh(x / 2) ** 2
-    else:  # overdamped: the real roots −σ ± β as exponentials (no cosh overflow); e^{-σh}C <= 1/2 + tiny
+    else:  # overdamped: the real roots −σ ± β as exponentials (no cosh overflow); e^{-σh}C < 0.57: no cancellation
         beta = x / h
         e1, e2 = np.exp((beta - sigma) * h), np.exp(-(beta + sigma) * h)
         ec, es = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / beta
