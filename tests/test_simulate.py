@@ -26,12 +26,13 @@ def test_exact_step_is_stable_and_decays_as_theory_where_euler_diverges():
 
 def test_step_is_the_augmented_matrix_exponential():
     """The closed form equals scipy.linalg.expm of [[A, B], [0, 0]]·h from nearly still to near Nyquist,
-    under-, critically and overdamped (measured: 5e-15 of the transition, 1.6e-13 of the force response)."""
+    under-, critically and overdamped (measured: 2.5e-15 of the transition, 1.6e-13 of the force
+    response, the reference's own error included)."""
     import itertools
 
     import scipy.linalg
 
-    worst = 0.0
+    worst_a = worst_b = 0.0
     for f, xi, h, m in itertools.product(
         [1e-4, 0.003, 0.2, 2.5, 64.0, 410.0, 2000.0],
         [0.0, 1e-4, 0.02, 0.5, 0.999999, 1.0, 1.000001, 1.01, 3.0, 10.0],
@@ -46,12 +47,9 @@ def test_step_is_the_augmented_matrix_exponential():
         aug[1, 2] = 1 / m
         e = scipy.linalg.expm(aug * h)
         a, b = step_matrices(f, xi, h, mass=m)
-        worst = max(
-            worst,
-            float(np.abs(a - e[:2, :2]).max() / np.abs(e[:2, :2]).max()),
-            float(np.abs(b - e[:2, 2]).max() / np.abs(e[:2, 2]).max()),
-        )
-    assert worst < 1e-12
+        worst_a = max(worst_a, float(np.abs(a - e[:2, :2]).max() / np.abs(e[:2, :2]).max()))
+        worst_b = max(worst_b, float(np.abs(b - e[:2, 2]).max() / np.abs(e[:2, 2]).max()))
+    assert worst_a < 1e-14 and worst_b < 4e-13, (worst_a, worst_b)
 
 
 def test_step_matches_the_analytic_impulse_response():
