@@ -105,15 +105,19 @@ def test_an_operating_shape_asked_for_by_frequency_says_so(machine):
 def test_the_compressor_beside_the_fork_is_an_operating_shape(real_dir):
     """Default settings on the real compressor with its control fork (1000 fps, the whole clip at half
     size): the fork a standing mode on its tines, the compressor's 33.86 Hz line (41 dB over the floor,
-    dropped as 'not in phase' before) an operating shape on the machine. Measured at half size:
-    31.979 Hz, 100 % of its energy on the fork's strip; 33.864 Hz, MPC 0.29, 94 % right of the fork."""
+    dropped as 'not in phase' before) an operating shape on the machine, and its half-order line
+    at 16.94 Hz (SOURCES.md's intensity check sees it on the machine too) on the machine; nothing
+    else: the sum and difference of the two lines (65.80 and 2.25 Hz, where both move) are theirs.
+    Measured at half size: 31.979 Hz, 100.0 % of its energy on the fork's strip; 33.864 Hz, MPC 0.29,
+    99.2 % right of the fork; 16.944 Hz, 95.8 % there."""
     plate = Plate(real_dir / "compressor_with_fork_1000fps.mp4", fps=1000, downscale=2)
     modes = extract_modes(plate).modeset.modes
-    fork = min(modes, key=lambda m: abs(m.frequency - 31.97))
-    running = min(modes, key=lambda m: abs(m.frequency - 33.86))
+    assert len(modes) == 3, [m.frequency for m in modes]
+    half, fork, running = sorted(modes, key=lambda m: m.frequency)
     assert abs(fork.frequency - 31.97) / 31.97 < 0.003 and fork.kind == "mode"
     assert abs(running.frequency - 33.86) / 33.86 < 0.001 and running.kind == "operating"
-    for m, cols, share in ((fork, np.s_[:, 30:88], 0.99), (running, np.s_[:, 100:], 0.9)):
+    assert abs(half.frequency - 16.94) / 16.94 < 0.003
+    for m, cols, share in ((fork, np.s_[:, 30:88], 0.99), (running, np.s_[:, 100:], 0.97), (half, np.s_[:, 100:], 0.9)):
         e = (np.abs(m.shape) ** 2).sum(-1)
         assert e[cols].sum() / e.sum() >= share, (m.frequency, e[cols].sum() / e.sum())
 
@@ -145,6 +149,56 @@ def test_a_lines_harmonic_folded_back_and_its_alternate_frame_beat_are_that_line
     elsewhere[1, 25:] = 1.0
     assert shadow_of(Peak(18.7, 0, 1e-3), test(elsewhere), [line], res, fps=60.0) is None
     assert shadow_of(Peak(14.8, 0, 1e-3), test(other), [line], res) is None  # no frame rate: no folding
+
+
+def test_a_lines_keyframe_sidebands_and_two_lines_products_are_those_lines_seen_again():
+    """On the same pixels and well under them: a copy of a line (or of its harmonic) at ± the
+    keyframes' rate, and the sum and difference of two lines (the real 64 Hz fork at 500 fps, a
+    keyframe every 250 frames: 62.07 beside 64.09 Hz; the compressor's 33.87 Hz beside the fork's
+    31.92: 65.80 and 2.25 Hz, where both move); elsewhere, on one of two lines only, as strong, or
+    without keyframes, a line is its own."""
+    from vfxmodal.math.peaks import Peak, keyframe_rate, shadow_of
+
+    n = 60
+    on = np.zeros((2, n), np.complex64)
+    on[0, :30] = 1.0
+    other = np.zeros((2, n), np.complex64)
+    other[1, :30] = 1j * np.linspace(1, 2, 30)  # another shape (MAC 0), on the same pixels
+    elsewhere = np.zeros((2, n), np.complex64)
+    elsewhere[1, 30:] = 1.0
+
+    def test(shape):
+        return ShapeTest(0.99, 0.5, 30, (np.abs(shape).sum(0) > 0).astype(np.float32), shape)
+
+    res = 500 / 1728
+    fork = (Peak(64.09, 0, 1.0), test(on))
+    for f in (62.07, 66.09, 126.18):
+        assert "modulated by the encoder's keyframes" in shadow_of(
+            Peak(f, 0, 1e-4), test(other), [fork], res, fps=500.0, keyframes=2.0
+        )
+        assert shadow_of(Peak(f, 0, 1e-4), test(other), [fork], res, fps=500.0) is None  # no keyframes
+        assert shadow_of(Peak(f, 0, 1e-4), test(elsewhere), [fork], res, fps=500.0, keyframes=2.0) is None
+    assert "2× the 64.09 Hz" in shadow_of(Peak(126.18, 0, 1e-4), test(other), [fork], res, fps=500.0, keyframes=2.0)
+    # 9 dB under a line is within the alternate frames' 10 dB margin: its own; 2× needs 15 dB
+    assert shadow_of(Peak(62.07, 0, 0.126), test(other), [fork], res, fps=500.0, keyframes=2.0) is None
+    assert shadow_of(Peak(126.18, 0, 0.05), test(other), [fork], res, fps=500.0, keyframes=2.0) is None
+    assert shadow_of(Peak(61.2, 0, 1e-4), test(other), [fork], res, fps=500.0, keyframes=2.0) is None  # 3 bins off
+
+    res = 1000 / 3336
+    lines = [(Peak(31.924, 0, 0.069), test(on)), (Peak(33.873, 0, 0.0036, kind="operating"), test(on))]
+    for f, name in ((65.797, "sum"), (2.248, "difference")):
+        why = shadow_of(Peak(f, 0, 4e-5), test(other), lines, res, fps=1000.0)
+        assert f"the {name} of the 31.92 and 33.87 Hz lines" in why, why
+        assert shadow_of(Peak(f, 0, 4e-5), test(elsewhere), lines, res, fps=1000.0) is None
+        apart = [lines[0], (lines[1][0], test(elsewhere))]  # the two lines on different pixels
+        assert shadow_of(Peak(f, 0, 4e-5), test(other), apart, res, fps=1000.0) is None
+        assert shadow_of(Peak(f, 0, 2e-3), test(other), lines, res, fps=1000.0) is None  # 2.6 dB under
+    assert shadow_of(Peak(2.6, 0, 4e-5), test(other), lines, res, fps=1000.0) is None  # 2.2 bins off
+
+    i_frames = np.where(np.arange(1728) % 250 == 0, 1, 3)
+    assert keyframe_rate(i_frames, 500.0) == 2.0
+    assert keyframe_rate(i_frames[:750], 500.0) is None  # 3 keyframes: under three cycles, no line
+    assert keyframe_rate(None, 500.0) is None
 
 
 def test_motion_that_follows_the_encoders_frame_types_is_told_from_a_mode():

@@ -293,7 +293,7 @@ def test_the_cranes_slow_sway_is_pointed_to_not_passed_over_in_silence(real_dir,
     code = main(["modes", crane, "--fps", "24", "-o", str(tmp_path / "m.exr"), "--report", str(report)])
     err = capsys.readouterr().err
     assert code == 2
-    hint = "slow motion under 3 cycles in the clip (below 0.335 Hz) rises 13.2 dB over the floor"
+    hint = "slow motion under 3 cycles in the clip (below 0.335 Hz) rises 12.5 dB over the floor"
     assert hint in [line for line in err.splitlines() if "error:" in line][0]
     assert "--freqs 0.0558-0.335" in err and hint in (report / "candidates.csv").read_text()
     (mode,) = extract_modes(Plate(crane, fps=24), freqs=[(0.0558, 0.335)]).modeset.modes

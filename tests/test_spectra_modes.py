@@ -173,6 +173,52 @@ def test_a_peak_beside_the_bins_kept_from_dc_is_a_candidate():
     assert candidate_peaks(freqs, snr, power, fmin=0.8) == []
 
 
+def test_a_pixel_counts_only_near_the_peaks_of_its_own_spectrum():
+    """peak_ratios keeps a pixel's ratio within a bin of each peak of its own spectrum that stands
+    3 dB over both sides — exactly scipy's prominence, checked column by column on random spectra —
+    and clips it to 1 elsewhere."""
+    import scipy.signal
+
+    from vfxmodal.math.spectra import peak_ratios
+
+    rng = np.random.default_rng(11)
+    f, m = 300, 40
+    ratio = rng.chisquare(6, (f, m)).astype(np.float32) / 6 * 3  # noise near a ratio of 3
+    ratio[:8] *= np.linspace(60, 4, 8)[:, None].astype(np.float32)  # drift falling from DC
+    ratio[100:105] *= np.array([3, 20, 40, 20, 3], np.float32)[:, None]  # a line
+    out = peak_ratios(ratio)
+    for p in range(m):
+        idx, _ = scipy.signal.find_peaks(10 * np.log10(ratio[:, p]), prominence=10 * np.log10(2.0))
+        near = np.zeros(f, bool)
+        for i in idx:
+            near[max(0, i - 1) : i + 2] = True
+        assert np.array_equal(out[:, p], np.where(near, ratio[:, p], np.minimum(ratio[:, p], 1))), p
+    assert np.all(out[102] == ratio[102])  # the line, on every pixel
+
+
+def test_two_lines_a_few_bins_apart_on_different_pixels_are_two_candidates():
+    """A strong line and one 30 dB weaker 4.2 bins from it, each on its own pixels: on the strong
+    pixels the multitaper's main lobe (±2 bins) and skirt fill the gap between the two, so the
+    statistic over the highest pixels fell from one to the other with no dip (the scene family's
+    seed 202147: a 0.94 Hz beam beside a 1.41 Hz machine, 1.5 dB of prominence). Counted only near
+    their own peaks, the pixels give two candidates, each within the multitaper's half bandwidth
+    (2 bins, where the shape test looks) of its line."""
+    from vfxmodal.math.peaks import candidate_peaks
+
+    rng = np.random.default_rng(5)
+    t, n, fps = 600, 4000, 60.0
+    k = np.arange(t)[:, None]
+    vol = 0.01 * rng.standard_normal((t, 2, n)).astype(np.float32)
+    vol[:, 1, :200] += 1.0 * np.sin(2 * np.pi * 2.0 * k / fps)
+    vol[:, 0, 200:300] += 0.03 * np.sin(2 * np.pi * 2.42 * k / fps + 0.7)
+    snr, _ = detection_spectrum(vol, np.ones(n))
+    freqs = frequency_axis(t, fps)
+    found = sorted(p.frequency for p in candidate_peaks(freqs, snr, power_spectrum(vol, np.ones(n)), 0.5, 5.0))
+    assert len(found) == 2 and abs(found[0] - 2.0) <= 0.2 and abs(found[1] - 2.42) <= 0.2, found
+    # measured: 1.9 and 2.4 Hz, the weaker 23.3 dB over the floor with 19.0 dB of prominence; every
+    # pixel counted everywhere, one candidate (1.9 Hz)
+
+
 def test_pixel_blocks_are_new_c_ordered_copies_of_the_volumes_columns():
     """spectra.columns reads consecutive pixels as a slice and any others by index, from an array or a
     DiskVolume: the same values, C-ordered (the sums over time ran 30x slower on numpy's own layout),

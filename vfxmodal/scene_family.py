@@ -241,6 +241,8 @@ def _rule(why: str) -> str:
         "not in phase",
         "below the strongest",
         "repeats",
+        "keyframes",
+        "second-order product",
         "harmonic",
         "alternate frames",
         "frame types",

@@ -30,9 +30,11 @@ from vfxmodal.math.peaks import (
     MIN_SNR_DB,
     Peak,
     ShapeTest,
+    band_bins,
     cadence_share,
     candidate_peaks,
     is_mode,
+    keyframe_rate,
     repeat_mac,
     requested_peaks,
     shadow_of,
@@ -192,13 +194,15 @@ def select_peaks(
             if dropped is not None:
                 dropped.append(slow)
         chosen = []
+        band = np.array(band_bins(bank.frequencies, fmin, fmax)) * bank.resolution
+        keys = keyframe_rate(bank.plate.frame_types() if bank.plate is not None else None, bank.fps)
         for peak in cands:
             if len(chosen) == count:
                 break
-            test = _shape_test(bank, peak)
+            test = _shape_test(bank, peak, band=band)
             why = (
                 _classify(bank, peak, test)
-                or shadow_of(peak, test, chosen, bank.resolution, fps=bank.fps)
+                or shadow_of(peak, test, chosen, bank.resolution, fps=bank.fps, keyframes=keys)
                 or _cadence(bank, peak, test)
             )
             if not why:
@@ -209,6 +213,12 @@ def select_peaks(
                         f"no stable pole (the fitted frequency wanders by ±{fitted.frequency_error:.2g} Hz; "
                         f"damping {'' if fitted.damping_resolved else '<= '}{fitted.damping:.2g})"
                     )
+                else:
+                    # where its pole lies, which can be bins from where its broad bump peaks (the real
+                    # 64 Hz fork at 500 fps: a bump read at 125.1 Hz whose pole is 126.39 ± 0.28, the
+                    # 128.1 Hz harmonic less the keyframes' 2.0 Hz)
+                    at_pole = dataclasses.replace(peak, frequency=fitted.frequency)
+                    why = shadow_of(at_pole, test, chosen, bank.resolution, fps=bank.fps, keyframes=keys)
             if why:
                 log.info("not a mode: %.4g Hz (%.1f dB over the floor): %s", peak.frequency, peak.snr_db, why)
                 if dropped is not None:
@@ -316,15 +326,18 @@ def _pole_tolerance(peak: Peak, resolution: float, frames: int) -> float:
     return resolution
 
 
-def _shape_test(bank: ModeBank, peak: Peak) -> ShapeTest:
+def _shape_test(bank: ModeBank, peak: Peak, *, band: np.ndarray | None = None) -> ShapeTest:
     """The shape test at the frequency within ±2 bins of the peak where its most moving pixels move most.
 
     The detection spectrum's multitaper is 5 bins wide, so its maximum can sit a bin or two from
     the mode; the analysis window's main lobe is narrower, so the shape is read where it peaks (the
-    peak's ``frequency`` is moved there).
+    peak's ``frequency`` is moved there). An automatic pick's search stays inside the searched
+    ``band`` (Hz, low and high): a candidate three cycles into the clip, beside the drift at DC,
+    was otherwise moved to one cycle.
     """
+    lo, hi = band if band is not None else (bank.resolution, bank.fps / 2)
     offsets = np.arange(-2.0, 2.01, 0.5) * bank.resolution
-    trial = np.clip(peak.frequency + offsets, bank.resolution, bank.fps / 2)
+    trial = np.clip(peak.frequency + offsets, lo, hi)
     phi = dft_at(bank.volume, trial, bank.fps)
     floor = noise_floor(bank, peak.frequency)
     ratio = (np.abs(phi) ** 2).sum(axis=1) / np.maximum(floor, 1e-30)[None] * (bank.weights > 0)[None]

@@ -18,8 +18,11 @@ Automatic picking works on the localised signal-to-noise spectrum of
    a stronger mode's frequency on the same pixels (folded back by the frame rate when n× lies above
    the Nyquist limit) and ≥ 5·(n − 1) dB under it, or at fps/2 − f on its pixels and ≥ 10 dB under
    it (a lossy encoder codes alternate frames differently, which modulates the motion it keeps at
-   fps/2), is that mode seen again
-   (a peak split by random excitation, a harmonic of the flow's non-linearity), not a mode of its own.
+   fps/2), or at f ± the keyframes' rate on its pixels and ≥ 10 dB under it (each keyframe resets
+   what the encoder keeps of the motion), is that mode seen again (a peak split by random
+   excitation, a harmonic of the flow's non-linearity), not a mode of its own; so is a line at the
+   sum or difference of two stronger lines, on the pixels where both move and ≥ 5 dB under the
+   weaker (the same non-linearity's second-order product of the two).
 4. **The codec's cadence.** A lossy encoder codes its frames in a pattern (x264: a reference frame,
    then up to three B frames) and keeps the motion differently in each place of it, which puts motion
    on the pattern's spectral lines (fps/4 and fps/2 when it is regular). A candidate of a video whose
@@ -393,12 +396,15 @@ def shadow_of(
     resolution: float,
     *,
     fps: float | None = None,
+    keyframes: float | None = None,
 ) -> str | None:
     """Why ``candidate`` is a stronger accepted mode seen again, or None when it is a mode of its own.
 
     With ``fps``, a harmonic above the Nyquist limit is looked for where it folds back into the clip
     (a line at 11.3 Hz filmed at 60 fps has its 4th harmonic at 60 − 45.2 = 14.8 Hz), and a copy of a
-    line at fps/2 − f is the encoder's alternate frames beating with it (see the module notes)."""
+    line at fps/2 − f is the encoder's alternate frames beating with it (see the module notes). With
+    ``keyframes`` (Hz: how often the encoder's keyframes recur, :func:`keyframe_rate`), a copy at
+    f ± that rate is the line modulated by the keyframes."""
     e = (np.abs(test.weighted) ** 2).sum(axis=0)
     strongest = max((p.power for p, _ in accepted), default=0.0)
     if strongest > 0 and candidate.power < strongest * 10 ** (-DYNAMIC_RANGE_DB / 10):
@@ -443,4 +449,60 @@ def shadow_of(
                 f"the {peak.frequency:.4g} Hz {what} beating with the encoder's alternate frames "
                 f"(fps/2 − {peak.frequency:.4g} Hz, on the same pixels)"
             )
+        # each keyframe resets what the encoder keeps of the motion, which modulates it at the
+        # keyframes' rate: a weaker copy of a line, or of its harmonic, beside it on its pixels (the
+        # real 64 Hz fork at 500 fps, a keyframe every 250 frames: 62.0 Hz beside 64.04, 126.4 beside
+        # its 128.1 Hz harmonic), under it by the alternate frames' margin and the harmonic's
+        for n in range(1, 7) if keyframes and overlap >= HARMONIC_OVERLAP else ():
+            line = folded(n * peak.frequency, fps)
+            for side in (-1.0, 1.0):
+                if abs(
+                    candidate.frequency - (line + side * keyframes)
+                ) <= 1.5 * resolution and below >= CADENCE_DB + HARMONIC_DB_PER_ORDER * (n - 1):
+                    what = "mode" if peak.kind == "mode" else "operating shape"
+                    of = f"{n}× " if n > 1 else ""
+                    return (
+                        f"{of}the {peak.frequency:.4g} Hz {what} modulated by the encoder's keyframes "
+                        f"({line:.4g} {'+' if side > 0 else '−'} {keyframes:.3g} Hz, on the same pixels)"
+                    )
+    # two lines through one non-linearity (the flow's, the codec's) also give their sum and difference,
+    # second-order products like a 2nd harmonic, where both move: the real compressor's 33.87 Hz
+    # beside its control fork's 31.92 Hz put 65.80 Hz and 2.25 Hz (1.95 within a bin) on the pixels
+    # both move (1.00 and 0.92 of their energy); true modes of the scene family a bin from a sum or
+    # difference of two others lie on one of them only (0.00 and 0.11 on both)
+    stronger = [(p, t) for p, t in accepted if p.power >= candidate.power]
+    for i, (a, ta) in enumerate(stronger):
+        for b, tb in stronger[i + 1 :]:
+            below = 10 * np.log10(min(a.power, b.power) / max(candidate.power, 1e-300))
+            overlap = float(e[(ta.gain > 0) & (tb.gain > 0)].sum() / max(float(e.sum()), 1e-30))
+            if below < HARMONIC_DB_PER_ORDER or overlap < HARMONIC_OVERLAP:
+                continue
+            for sign, name in ((1.0, "sum"), (-1.0, "difference")):
+                tone = folded(abs(a.frequency + sign * b.frequency), fps)
+                if abs(candidate.frequency - tone) <= 1.5 * resolution:
+                    return (
+                        f"the {name} of the {a.frequency:.4g} and {b.frequency:.4g} Hz lines on their pixels "
+                        f"(a second-order product of the two)"
+                    )
     return None
+
+
+def keyframe_rate(types: np.ndarray | None, fps: float) -> float | None:
+    """How often (Hz) a stream's keyframes recur: ``fps`` over the median spacing of its I frames, or
+    None with fewer than four: a modulation under three cycles in the clip is no line (as slow
+    motion under three cycles is no mode), and its sidebands would lie within the multitaper's
+    bandwidth of the line itself.
+
+    Parameters
+    ----------
+    types : ndarray of int, shape (T,), or None
+        Each frame's picture type (:meth:`vfxmodal.io.plate.Plate.frame_types`; 1 is an I frame).
+    fps : float
+        Capture rate, frames per second.
+    """
+    if types is None:
+        return None
+    keys = np.flatnonzero(np.asarray(types) == 1)
+    if len(keys) < 4:
+        return None
+    return float(fps / np.median(np.diff(keys)))

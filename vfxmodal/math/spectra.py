@@ -10,6 +10,7 @@ scaled so that a sinusoidal displacement of amplitude *a* px has |φ'| = *a* at 
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import scipy.fft
 
@@ -266,6 +267,69 @@ def segments(frames: int, length: int = DETECTION_SEGMENT) -> list[int]:
     return starts
 
 
+#: power ratio (3 dB) by which a peak of a pixel's own spectrum stands over its surroundings on both
+#: sides for that pixel to count in the detection statistic near it (:func:`peak_ratios`)
+PIXEL_PROMINENCE = 2.0
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def _dips(column, i, step):
+    """Whether ``column`` falls to 1/PIXEL_PROMINENCE of its value at ``i``, walking from ``i`` by
+    ``step``, before it rises over that value or ends."""
+    top = column[i]
+    k = i + step
+    while 0 <= k < len(column):
+        if column[k] > top:
+            return False
+        if column[k] <= top / PIXEL_PROMINENCE:
+            return True
+        k += step
+    return False
+
+
+@numba.njit(nogil=True, cache=True)
+def _peak_ratios(rows, out):
+    """``out`` = ``rows`` (M, F: a pixel's spectrum a row) within a bin of each local maximum that
+    stands PIXEL_PROMINENCE over its surroundings on both sides (scipy's prominence: the lowest value
+    between it and the nearest higher value, or the spectrum's end), else min(rows, 1)."""
+    m, f = rows.shape
+    for p in range(m):
+        column = rows[p]
+        for i in range(f):
+            out[p, i] = min(column[i], 1.0)
+        for i in range(1, f - 1):
+            if (
+                column[i] > column[i - 1]
+                and column[i] >= column[i + 1]
+                and _dips(column, i, -1)
+                and _dips(column, i, 1)
+            ):
+                for j in range(i - 1, i + 2):
+                    out[p, j] = column[j]
+    return out
+
+
+def peak_ratios(ratio: np.ndarray) -> np.ndarray:
+    """Each pixel's power-to-floor ratio where its own spectrum peaks, 1 or less elsewhere.
+
+    Parameters
+    ----------
+    ratio : ndarray of float32, shape (F, M)
+        Power over floor of M pixels at F frequencies.
+
+    Returns
+    -------
+    ndarray of float32, shape (F, M)
+        ``ratio`` within a bin of each local maximum of a pixel's spectrum that stands
+        :data:`PIXEL_PROMINENCE` (3 dB) over its surroundings on both sides; elsewhere
+        min(ratio, 1). Two peaks a few bins apart on different pixels then stay two: the stronger
+        one's multitaper skirt no longer stands, on its own pixels, over the weaker one's peak, and
+        a mode a few cycles into the clip no longer sits on the skirt of the drift at DC.
+    """
+    rows = np.ascontiguousarray(np.asarray(ratio, np.float32).T)  # a pixel's spectrum contiguous
+    return _peak_ratios(rows, np.empty_like(rows)).T
+
+
 def detection_spectrum(volume, weights: np.ndarray, *, pixel_block: int = 4096) -> tuple[np.ndarray, np.ndarray]:
     """Localised signal-to-noise spectrum: how far the pixels that move most at each frequency rise
     above their own noise floor.
@@ -274,12 +338,14 @@ def detection_spectrum(volume, weights: np.ndarray, *, pixel_block: int = 4096) 
     bandwidth ``TAPER_NW`` bins: sidelobes below −40 dB, so a strong mode does not leak onto its
     neighbours' frequencies, and 12 degrees of freedom per bin, so a randomly kicked mode's peak does not
     wander or split), divided by that pixel's noise floor (the median of its spectrum over blocks of
-    ≥ 16 bins, interpolated). A clip longer than :data:`DETECTION_SEGMENT` frames averages the
-    estimate over half-overlapping segments of that length and the statistic is interpolated onto
-    the clip's own frequency axis. At each frequency the statistic is the mean ratio over the ``k``
-    highest pixels of the mask (k = max(16, n/500)): a mode that moves 2 % of the frame stands as high
-    as one that moves all of it, and a weak mode 20 dB under a strong one elsewhere in the image is
-    not hidden by it, which a mean over the mask cannot give.
+    ≥ 16 bins, interpolated), counted only within a bin of the peaks of that pixel's own spectrum
+    (:func:`peak_ratios`; 1 or less elsewhere), so that one line's multitaper skirt on its own pixels
+    does not bury a weaker line a few bins away on others. A clip longer than
+    :data:`DETECTION_SEGMENT` frames averages the estimate over half-overlapping segments of that length
+    and the statistic is interpolated onto the clip's own frequency axis. At each frequency the
+    statistic is the mean ratio over the ``k`` highest pixels of the mask (k = max(16, n/500)): a mode
+    that moves 2 % of the frame stands as high as one that moves all of it, and a weak mode 20 dB under
+    a strong one elsewhere in the image is not hidden by it, which a mean over the mask cannot give.
 
     Parameters
     ----------
@@ -323,7 +389,7 @@ def detection_spectrum(volume, weights: np.ndarray, *, pixel_block: int = 4096) 
         if seg < t:
             med = _lower_envelope(med)
         medians[:, sel] = med
-        ratio = power / _interpolate_floor(med, seg, np.arange(f))
+        ratio = peak_ratios(power / _interpolate_floor(med, seg, np.arange(f)))
         both = np.concatenate([top, ratio], axis=1)
         top = np.partition(both, both.shape[1] - k, axis=1)[:, -k:] if both.shape[1] > k else both
     snr = top.mean(axis=1).astype(np.float64)
