@@ -155,8 +155,8 @@ def test_a_lines_keyframe_sidebands_and_two_lines_products_are_those_lines_seen_
     """On the same pixels and well under them: a copy of a line (or of its harmonic) at ± the
     keyframes' rate, and the sum and difference of two lines (the real 64 Hz fork at 500 fps, a
     keyframe every 250 frames: 62.07 beside 64.09 Hz; the compressor's 33.87 Hz beside the fork's
-    31.92: 65.80 and 2.25 Hz, where both move); elsewhere, on one of two lines only, as strong, or
-    without keyframes, a line is its own."""
+    31.92: 65.80 and 2.25 Hz, where both move); elsewhere, on one of two lines only, as strong,
+    without keyframes, or the sum of two overtones of one string, a line is its own."""
     from vfxmodal.math.peaks import Peak, keyframe_rate, shadow_of
 
     n = 60
@@ -194,6 +194,10 @@ def test_a_lines_keyframe_sidebands_and_two_lines_products_are_those_lines_seen_
         assert shadow_of(Peak(f, 0, 4e-5), test(other), apart, res, fps=1000.0) is None
         assert shadow_of(Peak(f, 0, 2e-3), test(other), lines, res, fps=1000.0) is None  # 2.6 dB under
     assert shadow_of(Peak(2.6, 0, 4e-5), test(other), lines, res, fps=1000.0) is None  # 2.2 bins off
+    # a string's overtones: its third (5.617 Hz) is the sum of its first two, on the same pixels,
+    # 8.8 dB under the weaker, and a mode of its own (the harmonic rule judges it: 3× needs 10 dB)
+    string = [(Peak(1.857, 0, 0.09), test(on)), (Peak(3.775, 0, 0.36), test(on))]
+    assert shadow_of(Peak(5.617, 0, 0.012), test(other), string, 120 / 720, fps=120.0) is None
 
     i_frames = np.where(np.arange(1728) % 250 == 0, 1, 3)
     assert keyframe_rate(i_frames, 500.0) == 2.0

@@ -469,10 +469,17 @@ def shadow_of(
     # second-order products like a 2nd harmonic, where both move: the real compressor's 33.87 Hz
     # beside its control fork's 31.92 Hz put 65.80 Hz and 2.25 Hz (1.95 within a bin) on the pixels
     # both move (1.00 and 0.92 of their energy); true modes of the scene family a bin from a sum or
-    # difference of two others lie on one of them only (0.00 and 0.11 on both)
+    # difference of two others lie on one of them only (0.00 and 0.11 of their energy where both
+    # move). Two lines that are harmonics of one another (a string's overtones)
+    # have their sum and difference at harmonics too, which the harmonic rule judges: a string's
+    # third overtone is its first and second's sum (the fresh draw 722226: 5.69 = 1.86 + 3.78 Hz)
     stronger = [(p, t) for p, t in accepted if p.power >= candidate.power]
     for i, (a, ta) in enumerate(stronger):
         for b, tb in stronger[i + 1 :]:
+            low, high = sorted((a.frequency, b.frequency))
+            m = round(high / low) if low > 0 else 0
+            if m >= 2 and abs(high - m * low) <= max(1.5 * resolution, 0.01 * m * low):
+                continue
             below = 10 * np.log10(min(a.power, b.power) / max(candidate.power, 1e-300))
             overlap = float(e[(ta.gain > 0) & (tb.gain > 0)].sum() / max(float(e.sum()), 1e-30))
             if below < HARMONIC_DB_PER_ORDER or overlap < HARMONIC_OVERLAP:
