@@ -89,6 +89,26 @@ def test_modal_fit_of_a_free_decay_reads_frequency_and_damping():
     assert fit.frequency_error < 0.01
 
 
+def test_a_few_cycle_free_decay_reads_its_frequency_without_the_pull_of_dc():
+    """Three to five cycles of a struck mode in the clip: the band its pole is read in stays clear of
+    DC, where the mode's own negative-frequency image and drift pulled it low (with the band fit_band
+    gives, 3.6 cycles of 0.455 Hz read 2 % low, −3.1 to −0.5 % over 20 phases)."""
+    from vfxmodal.math.object_shapes import fit_band
+
+    fps = 60.0
+    rng = np.random.default_rng(0)
+    for f0, t in ((0.455, 469), (0.6278, 332), (0.9118, 264)):
+        time = np.arange(t) / fps
+        errors = []
+        for _ in range(20):
+            q = np.exp(-0.013 * 2 * np.pi * f0 * time) * np.cos(2 * np.pi * f0 * time + rng.uniform(0, 2 * np.pi))
+            q += 0.01 * rng.standard_normal(t)
+            fit = fit_mode(q, fps, f0, fit_band(np.array([f0]), 0, fps / t))
+            errors.append(fit.frequency / f0 - 1)
+        assert np.max(np.abs(errors)) < 0.005, (f0, errors)  # measured: at most 0.26, 0.34, 0.25 %
+        assert abs(np.median(errors)) < 0.001, (f0, np.median(errors))  # measured: −0.03, −0.02, −0.03 %
+
+
 def test_modal_fit_under_random_kicks_is_honest_about_its_uncertainty():
     """Kicked at random, a mode's frequency is only known to its statistical limit: over 20 clips the
     error stays within 2.5 reported standard errors, and the damping of a 10 s clip is never claimed

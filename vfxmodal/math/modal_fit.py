@@ -134,11 +134,20 @@ def band_limited(q: np.ndarray, fps: float, frequency: float, half_band: float) 
 
 def fit_mode(q: np.ndarray, fps: float, frequency: float, half_band: float) -> ModalFit | None:
     """Frequency and damping of one mode from its modal coordinate (see :func:`_fit_once`); the band is
-    centred again on the first estimate, so that the starting bin does not pull the result."""
-    first = _fit_once(q, fps, frequency, half_band)
+    centred again on the first estimate, so that the starting bin does not pull the result.
+
+    The band is at most half the frequency wide on each side (and at least 2 bins), so that with its
+    raised-cosine edges out to 1.5× it stays clear of DC: for a mode under ten cycles in the clip a
+    band reaching DC took in the drift and the mode's own negative-frequency image, which pull the
+    pole low (a free decay of 3.6 cycles at 0.455 Hz read 2.0 % low, now 0.03 %)."""
+
+    def once(f: float) -> ModalFit | None:
+        return _fit_once(q, fps, f, min(half_band, max(0.5 * f, 2 * fps / len(q))))
+
+    first = once(frequency)
     if first is None:
         return None
-    return _fit_once(q, fps, first.frequency, half_band) or first
+    return once(first.frequency) or first
 
 
 def _fit_once(q: np.ndarray, fps: float, frequency: float, half_band: float) -> ModalFit | None:
