@@ -17,13 +17,14 @@ from vfxmodal.math.synthetic import Bar, SyntheticScene
 from vfxmodal.scene_family import draw_scene, run_scene, summarise
 
 SCENES = 10
-# the fast family over 70 seeds (117560..117599 and 165110..165139, 2026-12-20): recall 0.558,
-# precision 0.842, median MAC 0.667; over 2000 draws of 10 of those scenes: means 0.56, 0.84, 0.65,
-# 0.5th percentiles 0.27, 0.60, 0.29, lowest 0.18, 0.50, 0.28. The bounds sit under the lowest, so
-# that a run fails by chance well under once in a thousand (a CI failure blocks landing), and still
-# fail a change that doubles the misses (recall 0.12) or gives back the last sessions' precision
-# (0.685 on 2026-12-19's seeds 500..539, its lowest draw 0.33) or MAC (0.471, lowest 0.14)
-FIGURES = {"recall": 0.2, "precision": 0.45, "mac": 0.22}
+# the fast family over 70 seeds (586407..586476, 2026-12-24, after the picks' per-pixel statistic):
+# recall 0.620, precision 0.886, median MAC 0.686 (2026-12-20's code: 0.558, 0.842, 0.667); over
+# 2000 draws of 10 of those scenes: means 0.62, 0.89, 0.69, 0.5th percentiles 0.40, 0.67, 0.43,
+# lowest 0.31, 0.62, 0.35. The bounds sit under the lowest, so that a run fails by chance well
+# under once in a thousand (a CI failure blocks landing), and still fail a change that doubles the
+# misses (recall 0.24) or gives back the last sessions' precision (0.685 on 2026-12-19's seeds
+# 500..539, its lowest draw 0.33) or MAC (0.471, lowest 0.14)
+FIGURES = {"recall": 0.28, "precision": 0.55, "mac": 0.3}
 
 
 def test_scene_family_fast_subset(tmp_path):
@@ -35,7 +36,8 @@ def test_scene_family_fast_subset(tmp_path):
     print(s)
     where = f"seeds {first}..{first + SCENES - 1}"
     # the goal is none; measured: one mode in 9 still scenes of the 100-scene run (29.67 Hz at 120 fps,
-    # the encoder's cadence at fps/4), none in the 3 of the fast run
+    # the encoder's cadence at fps/4), one in the 6 of the 70-scene fast run (586431: 10.07 Hz at
+    # 30 fps, 0.001 px, 9.8 dB over the floor; the code before the per-pixel statistic found it too)
     assert s["still_modes"] <= 1, where
     if s["modes"]:
         assert s["recall"] >= FIGURES["recall"], (where, s["recall"])
