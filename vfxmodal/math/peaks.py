@@ -18,8 +18,8 @@ Automatic picking works on the localised signal-to-noise spectrum of
    a stronger mode's frequency on the same pixels (folded back by the frame rate when n× lies above
    the Nyquist limit) and ≥ 5·(n − 1) dB under it, or at fps/2 − f on its pixels and ≥ 10 dB under
    it (a lossy encoder codes alternate frames differently, which modulates the motion it keeps at
-   fps/2), or at f ± the keyframes' rate on its pixels and ≥ 10 dB under it (each keyframe resets
-   what the encoder keeps of the motion), is that mode seen again (a peak split by random
+   fps/2), or at n·f ± the keyframes' rate (n = 1–6) on its pixels and ≥ 10 + 5·(n − 1) dB under
+   it (each keyframe resets what the encoder keeps of the motion), is that mode seen again (a peak split by random
    excitation, a harmonic of the flow's non-linearity), not a mode of its own; so is a line at the
    sum or difference of two stronger lines, on the pixels where both move and ≥ 5 dB under the
    weaker (the same non-linearity's second-order product of the two).
@@ -404,7 +404,7 @@ def shadow_of(
     (a line at 11.3 Hz filmed at 60 fps has its 4th harmonic at 60 − 45.2 = 14.8 Hz), and a copy of a
     line at fps/2 − f is the encoder's alternate frames beating with it (see the module notes). With
     ``keyframes`` (Hz: how often the encoder's keyframes recur, :func:`keyframe_rate`), a copy at
-    f ± that rate is the line modulated by the keyframes."""
+    n·f ± that rate is the line (or its harmonic) modulated by the keyframes."""
     e = (np.abs(test.weighted) ** 2).sum(axis=0)
     strongest = max((p.power for p, _ in accepted), default=0.0)
     if strongest > 0 and candidate.power < strongest * 10 ** (-DYNAMIC_RANGE_DB / 10):
@@ -470,9 +470,9 @@ def shadow_of(
     # beside its control fork's 31.92 Hz put 65.80 Hz and 2.25 Hz (1.95 within a bin) on the pixels
     # both move (1.00 and 0.92 of their energy); true modes of the scene family a bin from a sum or
     # difference of two others lie on one of them only (0.00 and 0.11 of their energy where both
-    # move). Two lines that are harmonics of one another (a string's overtones)
-    # have their sum and difference at harmonics too, which the harmonic rule judges: a string's
-    # third overtone is its first and second's sum (the fresh draw 722226: 5.69 = 1.86 + 3.78 Hz)
+    # move). Two lines that are harmonics of one another (a string's overtones) have their sum and
+    # difference at harmonics too, which the harmonic rule judges: a string's third overtone is its
+    # first and second's sum (the fresh draw 722226: 5.69 = 1.86 + 3.78 Hz)
     stronger = [(p, t) for p, t in accepted if p.power >= candidate.power]
     for i, (a, ta) in enumerate(stronger):
         for b, tb in stronger[i + 1 :]:
